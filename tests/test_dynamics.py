@@ -1,0 +1,771 @@
+"""Independent reference tests for the closed-form inverse dynamics (excavator_sizing.dynamics).
+
+Everything the module is checked against is written out here from first principles, without
+importing anything from the package except the function under test:
+
+* the two-link textbook manipulator (Spong/Craig form) and the thesis's check, Eqs 3.55/3.56
+  (with the two misprints of Eq 3.56 corrected, notes item 2);
+* a planar recursive Newton-Euler algorithm (outward velocity/acceleration recursion, inward
+  force/moment recursion, soil force applied at the bucket tip O4);
+* Lagrange's equations from the energies T(q, qd), V(q): mass matrix by polarisation of T
+  (exact, T is quadratic in qd), Coriolis/centrifugal terms and gravity by central differences;
+* the power balance  sum(tau * qd) = d(T + V)/dt - F . v_tip  along a smooth trajectory;
+* static hand checks (moments of the weights; -J_tip^T F with the thesis's r13..r18).
+
+Conventions (thesis ch. 3, notes "Conventions to keep"): planar, y up, gravity -y, angles
+counter-clockwise. q = (theta2, theta3, theta4) relative joint angles; absolute link angles
+phi = cumsum(q). O1 = 0, O_(i+1) = O_i + l_i u(phi_i). The centre of mass of link i lies at
+distance d_i from its DISTAL pin at angle sigma_i from the line distal -> proximal pin; in link
+coordinates (x along proximal -> distal, origin at the distal pin) G = (-d cos sigma, d sin sigma)
+(Eqs 3.15, 3.22, 3.29). tip_force_n is the force the soil applies to the bucket at O4, so
+tau = tau_free - J_tip^T F.
+
+Error measure (used everywhere): per state, ||actual - expected||_2 / max(||expected||_2, floor),
+floor = FLOOR_FRACTION * S, where S (``torque_scale``) bounds the size of the individual terms
+that make up a torque at that state: L * (m_tot * (g + L * (w^2 + a)) + |F|) + J_tot * a with
+L = sum(l) + max(d) (a bound on every lever arm), w = sum|qd| and a = sum|qdd| (bounds on every
+link's absolute angular rate and acceleration). Why a floor: a correct implementation computes
+tau as a sum of O(100) products of size <= S, so its round-off is ~1e2 * eps * S ~ 1e-14 S no
+matter how small ||tau|| is after cancellation (e.g. gravity balanced by the soil force). With
+FLOOR_FRACTION = 1e-3 and rtol = 1e-9 the absolute slack at worst is 1e-12 S, ~5000 eps * S:
+safely above round-off, and still ~1e9 times smaller than any missing or wrong term (which would
+be a sizeable fraction of S). For ||tau|| > 1e-3 S (nearly every state) the test is purely
+relative.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+FLOOR_FRACTION = 1e-3
+RTOL_EXACT = 1e-9  # two exact formulations of the same rigid-body dynamics
+RTOL_FD = 1e-7  # second-order central differences, h = 1e-5 (see test_lagrange_*)
+RTOL_POWER = 1e-6  # fourth-order differences in time, h = 1e-3 (see test_power_balance_*)
+
+
+# --------------------------------------------------------------------------------------------
+# parameters
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Params:
+    l: np.ndarray  # link lengths O_i -> O_(i+1) [m], (boom, arm, bucket)
+    d: np.ndarray  # distance of G_i from the DISTAL pin [m]
+    s: np.ndarray  # sigma_i [rad], angle of G_i from the line distal pin -> proximal pin
+    m: np.ndarray  # masses [kg]
+    J: np.ndarray  # centroidal inertias [kg m^2]
+    g: float = 9.81
+
+    def kwargs(self) -> dict:
+        return dict(
+            lengths_m=self.l.copy(),
+            com_distal_m=self.d.copy(),
+            com_angle_rad=self.s.copy(),
+            masses_kg=self.m.copy(),
+            inertias_kg_m2=self.J.copy(),
+            gravity_m_s2=self.g,
+        )
+
+
+# Thesis Tables 6.1-6.3 typed in here (not read from the package), so the reference is independent.
+THESIS = Params(
+    l=np.array([1.160, 1.10255, 0.570]),
+    d=np.array([0.5665, 0.65443, 0.47568]),
+    s=np.deg2rad([8.87, 2.68, 17.69]),
+    m=np.array([14.66, 13.92, 15.37]),
+    J=np.array([1.55, 1.0109, 1.43]),
+    g=9.81,
+)
+
+
+def random_params(rng: np.random.Generator) -> Params:
+    """Random physically valid parameters; sigma of either sign, d not tied to l, random g."""
+    return Params(
+        l=rng.uniform(0.2, 2.5, 3),
+        d=rng.uniform(0.02, 1.8, 3),
+        s=rng.uniform(-1.2, 1.2, 3),
+        m=rng.uniform(0.5, 80.0, 3),
+        J=rng.uniform(0.01, 15.0, 3),
+        g=float(rng.uniform(0.0, 20.0)),
+    )
+
+
+def random_states(rng: np.random.Generator, n: int, with_force: bool):
+    q = rng.uniform(-np.pi, np.pi, (n, 3))
+    qd = rng.uniform(-2.5, 2.5, (n, 3))
+    qdd = rng.uniform(-8.0, 8.0, (n, 3))
+    F = rng.uniform(-6000.0, 6000.0, (n, 2)) if with_force else None
+    return q, qd, qdd, F
+
+
+# --------------------------------------------------------------------------------------------
+# comparison helpers
+# --------------------------------------------------------------------------------------------
+def torque_scale(p: Params, qd, qdd, F=None) -> np.ndarray:
+    """Per-state bound S on the size of the terms of a joint torque (see module docstring)."""
+    L = p.l.sum() + p.d.max()
+    w = np.abs(qd).sum(axis=-1)
+    a = np.abs(qdd).sum(axis=-1)
+    f = np.zeros(len(qd)) if F is None else np.linalg.norm(F, axis=-1)
+    return L * (p.m.sum() * (p.g + L * (w**2 + a)) + f) + p.J.sum() * a
+
+
+def rel_errors(actual, expected, scale, floor_fraction=FLOOR_FRACTION) -> np.ndarray:
+    actual = np.asarray(actual, dtype=float)
+    expected = np.asarray(expected, dtype=float)
+    assert actual.shape == expected.shape, (actual.shape, expected.shape)
+    err = np.linalg.norm(actual - expected, axis=-1)
+    den = np.maximum(np.linalg.norm(expected, axis=-1), floor_fraction * np.asarray(scale))
+    den = np.maximum(den, np.finfo(float).tiny)  # S = 0 only for an all-zero problem: 0/tiny = 0
+    return err / den
+
+
+def assert_close(actual, expected, scale, rtol, what=""):
+    rel = rel_errors(actual, expected, scale)
+    k = int(np.argmax(rel))
+    assert rel[k] <= rtol, (
+        f"{what}: max relative error {rel[k]:.3e} > {rtol:.1e} at state {k}: "
+        f"actual {np.asarray(actual)[k]}, expected {np.asarray(expected)[k]}"
+    )
+    return rel[k]
+
+
+def inverse_dynamics(*args, **kwargs):
+    # Imported lazily so that the reference self-checks below run (and are meaningful) even
+    # before/without the module; a missing or broken module is an error, not a skip.
+    from excavator_sizing.dynamics import inverse_dynamics as impl
+
+    return impl(*args, **kwargs)
+
+
+def module_tau(p: Params, q, qd, qdd, F=None):
+    return np.asarray(inverse_dynamics(q, qd, qdd, tip_force_n=F, **p.kwargs()), dtype=float)
+
+
+# --------------------------------------------------------------------------------------------
+# reference 0: geometry (positions) straight from the spec
+# --------------------------------------------------------------------------------------------
+def _u(a):
+    return np.stack([np.cos(a), np.sin(a)], axis=-1)
+
+
+def _perp(r):  # k x r
+    return np.stack([-r[..., 1], r[..., 0]], axis=-1)
+
+
+def _cross(a, b):  # z-component of a x b
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _com_offset(p: Params, phi, i):
+    """R(phi_i) (-d_i cos sigma_i, d_i sin sigma_i): vector distal pin -> G_i in the base frame."""
+    lx, ly = -p.d[i] * np.cos(p.s[i]), p.d[i] * np.sin(p.s[i])
+    c, s = np.cos(phi[..., i]), np.sin(phi[..., i])
+    return np.stack([c * lx - s * ly, s * lx + c * ly], axis=-1)
+
+
+def geometry(p: Params, q):
+    """Pins O1..O4 and centres of mass G2..G4 (as indices 0..2), arrays (..., 2)."""
+    q = np.asarray(q, dtype=float)
+    phi = np.cumsum(q, axis=-1)
+    pins = [np.zeros(q.shape[:-1] + (2,))]
+    coms = []
+    for i in range(3):
+        distal = pins[i] + p.l[i] * _u(phi[..., i])
+        coms.append(distal + _com_offset(p, phi, i))
+        pins.append(distal)
+    return pins, coms
+
+
+# --------------------------------------------------------------------------------------------
+# reference 1: two-link textbook manipulator
+# --------------------------------------------------------------------------------------------
+def spong_two_link(m1, m2, l1, lc1, lc2, I1, I2, g, q, qd, qdd):
+    """Spong, Hutchinson & Vidyasagar, Robot Modeling and Control, two-link planar elbow arm
+    (lc measured from the proximal joint, I centroidal). Returns (tau1, tau2)."""
+    q1, q2 = q[:, 0], q[:, 1]
+    w1, w2 = qd[:, 0], qd[:, 1]
+    a1, a2 = qdd[:, 0], qdd[:, 1]
+    c2, s2 = np.cos(q2), np.sin(q2)
+    d11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + I1 + I2
+    d12 = m2 * (lc2**2 + l1 * lc2 * c2) + I2
+    d22 = m2 * lc2**2 + I2
+    h = -m2 * l1 * lc2 * s2
+    phi1 = (m1 * lc1 + m2 * l1) * g * np.cos(q1) + m2 * lc2 * g * np.cos(q1 + q2)
+    phi2 = m2 * lc2 * g * np.cos(q1 + q2)
+    tau1 = d11 * a1 + d12 * a2 + 2 * h * w1 * w2 + h * w2**2 + phi1
+    tau2 = d12 * a1 + d22 * a2 - h * w1**2 + phi2
+    return tau1, tau2
+
+
+def thesis_eq_3_55(m3, l, g, q, qd, qdd):
+    """tau3 of the thesis's two-link check, Eq 3.55 (correct as printed)."""
+    t2, t3 = q[:, 0], q[:, 1]
+    w2 = qd[:, 0]
+    a2, a3 = qdd[:, 0], qdd[:, 1]
+    return (
+        m3 * l**2 * a2 / 3
+        + m3 * l**2 * a3 / 3
+        + m3 * l**2 * a2 * np.cos(t3) / 2
+        + m3 * l**2 * w2**2 * np.sin(t3) / 2
+        + m3 * g * l * np.cos(t2 + t3) / 2
+    )
+
+
+def thesis_eq_3_56(m2, m3, l, g, q, qd, qdd, corrected=True):
+    """tau2 of the thesis's two-link check, Eq 3.56.
+
+    corrected=False reproduces the print: '-1/2 m3 l^2 theta2dot^2 sin(theta3)' (should be
+    theta3dot^2) and '1/2 m3 g cos(theta2+theta3)' (lacks its factor l)."""
+    t2, t3 = q[:, 0], q[:, 1]
+    w2, w3 = qd[:, 0], qd[:, 1]
+    a2, a3 = qdd[:, 0], qdd[:, 1]
+    w_sq = w3**2 if corrected else w2**2
+    l_last = l if corrected else 1.0
+    return (
+        m2 * l**2 * a2 / 3
+        + 4 * m3 * l**2 * a2 / 3
+        + m3 * l**2 * a3 / 3
+        + m3 * l**2 * a2 * np.cos(t3)
+        + m3 * l**2 * a3 * np.cos(t3) / 2
+        - m3 * l**2 * w2 * w3 * np.sin(t3)
+        - m3 * l**2 * w_sq * np.sin(t3) / 2
+        + m2 * g * l * np.cos(t2) / 2
+        + m3 * g * l * np.cos(t2)
+        + m3 * g * l_last * np.cos(t2 + t3) / 2
+    )
+
+
+def two_link_params(l, m2, m3, g=9.81) -> Params:
+    """Section 3.2: l2 = l3 = l, d = l/2, sigma = 0, J = m l^2/12; massless, inertialess bucket
+    of arbitrary length and arbitrary (irrelevant) centre-of-mass geometry."""
+    return Params(
+        l=np.array([l, l, 0.57]),
+        d=np.array([l / 2, l / 2, 0.31]),
+        s=np.array([0.0, 0.0, 0.4]),
+        m=np.array([m2, m3, 0.0]),
+        J=np.array([m2 * l**2 / 12, m3 * l**2 / 12, 0.0]),
+        g=g,
+    )
+
+
+TWO_LINK_CASES = [(1.16, 14.66, 13.92, 9.81), (0.7, 3.0, 9.0, 9.81), (2.3, 40.0, 5.0, 1.62)]
+
+
+# --------------------------------------------------------------------------------------------
+# reference 2: recursive Newton-Euler
+# --------------------------------------------------------------------------------------------
+def rnea(p: Params, q, qd, qdd, F=None):
+    """Planar recursive Newton-Euler, base frame, fixed base.
+
+    Outward: absolute angular velocity/acceleration of link i are cumulative sums; with P, D the
+    proximal and distal pins of link i, a_X = a_P + alpha x r_PX - omega^2 r_PX for X = G_i, D.
+    Inward (i = bucket, arm, boom): f_i is the force link i-1 exerts on link i at P, n_i the
+    moment it exerts (the actuator torque, tau_i = n_i). f_next, n_next are what link i exerts on
+    the next body; for the bucket the next body is the soil: it receives -F at O4, n_next = 0.
+      Newton:            f_i - f_next + m_i g_vec = m_i a_G
+      Euler about G_i:   n_i - n_next + (P - G) x f_i - (D - G) x f_next = J_i alpha_i
+      => n_i = J_i alpha_i + r_PG x m_i (a_G - g_vec) + r_PD x f_next + n_next.
+    """
+    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+    n_states = q.shape[0]
+    phi = np.cumsum(q, axis=-1)
+    omega = np.cumsum(qd, axis=-1)
+    alpha = np.cumsum(qdd, axis=-1)
+    g_vec = np.array([0.0, -p.g])
+
+    a_P = np.zeros((n_states, 2))  # the boom foot pin is fixed
+    per_link = []
+    for i in range(3):
+        r_PD = p.l[i] * _u(phi[:, i])
+        r_PG = r_PD + _com_offset(p, phi, i)
+        al, w2 = alpha[:, i : i + 1], omega[:, i : i + 1] ** 2
+        a_G = a_P + al * _perp(r_PG) - w2 * r_PG
+        a_D = a_P + al * _perp(r_PD) - w2 * r_PD
+        per_link.append((r_PD, r_PG, a_G))
+        a_P = a_D
+
+    f_next = np.zeros((n_states, 2)) if F is None else -np.asarray(F, dtype=float)
+    n_next = np.zeros(n_states)
+    tau = np.empty((n_states, 3))
+    for i in (2, 1, 0):
+        r_PD, r_PG, a_G = per_link[i]
+        inertial = p.m[i] * (a_G - g_vec)
+        f_i = inertial + f_next
+        n_i = p.J[i] * alpha[:, i] + _cross(r_PG, inertial) + _cross(r_PD, f_next) + n_next
+        tau[:, i] = n_i
+        f_next, n_next = f_i, n_i
+    return tau
+
+
+# --------------------------------------------------------------------------------------------
+# reference 3: energies and Lagrange's equations
+# --------------------------------------------------------------------------------------------
+def com_velocities(p: Params, q, qd):
+    """Centre-of-mass velocities from the thesis's transformer ratios, Eqs 3.18-3.19 (r1, r2),
+    3.25-3.26 (r3..r6; r4 as in Eq 3.25 -- the list printed after Fig 3.5 flips its sign) and
+    3.32-3.33 (r7..r12). Written independently of ``geometry``; test_reference_velocities checks
+    they are the time derivatives of the positions."""
+    t2, t3, t4 = q[..., 0], q[..., 1], q[..., 2]
+    l1, l2, l3 = p.l  # L_O1O2, L_O2O3, L_O3O4
+    d1, d2, d3 = p.d  # L_G2O2, L_G3O3, L_G4O4
+    s1, s2, s3 = p.s
+    th23, th234 = t2 + t3, t2 + t3 + t4
+    r1 = d1 * np.sin(t2 - s1) - l1 * np.sin(t2)
+    r2 = -d1 * np.cos(t2 - s1) + l1 * np.cos(t2)
+    r3 = -l1 * np.sin(t2) + d2 * np.sin(th23 - s2) - l2 * np.sin(th23)
+    r4 = d2 * np.sin(th23 - s2) - l2 * np.sin(th23)
+    r5 = l1 * np.cos(t2) - d2 * np.cos(th23 - s2) + l2 * np.cos(th23)
+    r6 = -d2 * np.cos(th23 - s2) + l2 * np.cos(th23)
+    r9 = -l3 * np.sin(th234) + d3 * np.sin(th234 - s3)
+    r8 = -l2 * np.sin(th23) + r9
+    r7 = -l1 * np.sin(t2) + r8
+    r12 = l3 * np.cos(th234) - d3 * np.cos(th234 - s3)
+    r11 = l2 * np.cos(th23) + r12
+    r10 = l1 * np.cos(t2) + r11
+    w2, w3, w4 = qd[..., 0], qd[..., 1], qd[..., 2]
+    vG2 = np.stack([r1 * w2, r2 * w2], axis=-1)
+    vG3 = np.stack([r3 * w2 + r4 * w3, r5 * w2 + r6 * w3], axis=-1)
+    vG4 = np.stack([r7 * w2 + r8 * w3 + r9 * w4, r10 * w2 + r11 * w3 + r12 * w4], axis=-1)
+    return [vG2, vG3, vG4]
+
+
+def tip_jacobian_thesis(p: Params, q):
+    """d(O4)/dq from Eqs 3.46-3.47 (r13..r18); returns (..., 2, 3)."""
+    t2, t3, t4 = q[..., 0], q[..., 1], q[..., 2]
+    l1, l2, l3 = p.l
+    S2, S23, S234 = np.sin(t2), np.sin(t2 + t3), np.sin(t2 + t3 + t4)
+    C2, C23, C234 = np.cos(t2), np.cos(t2 + t3), np.cos(t2 + t3 + t4)
+    r13 = -l1 * S2 - l2 * S23 - l3 * S234
+    r14 = -l2 * S23 - l3 * S234
+    r15 = -l3 * S234
+    r16 = l1 * C2 + l2 * C23 + l3 * C234
+    r17 = l2 * C23 + l3 * C234
+    r18 = l3 * C234
+    return np.stack([np.stack([r13, r14, r15], -1), np.stack([r16, r17, r18], -1)], -2)
+
+
+def kinetic_energy(p: Params, q, qd):
+    omega = np.cumsum(qd, axis=-1)
+    vG = com_velocities(p, q, qd)
+    return sum(
+        0.5 * p.m[i] * np.sum(vG[i] ** 2, axis=-1) + 0.5 * p.J[i] * omega[..., i] ** 2
+        for i in range(3)
+    )
+
+
+def potential_energy(p: Params, q):
+    _, coms = geometry(p, q)
+    return p.g * sum(p.m[i] * coms[i][..., 1] for i in range(3))
+
+
+def mass_matrix(p: Params, q):
+    """M(q) by polarisation of T = 1/2 qd^T M qd: M_jj = 2 T(e_j), M_jk = T(e_j + e_k) - T(e_j)
+    - T(e_k). Exact up to round-off because T is exactly quadratic in qd."""
+    q = np.asarray(q, dtype=float)
+    eye = np.eye(3)
+    T1 = [kinetic_energy(p, q, np.broadcast_to(eye[j], q.shape)) for j in range(3)]
+    M = np.empty(q.shape[:-1] + (3, 3))
+    for j in range(3):
+        M[..., j, j] = 2 * T1[j]
+        for k in range(j + 1, 3):
+            Tjk = kinetic_energy(p, q, np.broadcast_to(eye[j] + eye[k], q.shape))
+            M[..., j, k] = M[..., k, j] = Tjk - T1[j] - T1[k]
+    return M
+
+
+def lagrange_tau(p: Params, q, qd, qdd, F=None, h=1e-5):
+    """tau_i = sum_j M_ij qdd_j + sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) qd_j qd_k + dV/dq_i
+    - (J_tip^T F)_i, with dM/dq, dV/dq and J_tip = dO4/dq by central differences (step h)."""
+    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+    eye = np.eye(3)
+    M = mass_matrix(p, q)
+    dM = [(mass_matrix(p, q + h * eye[k]) - mass_matrix(p, q - h * eye[k])) / (2 * h) for k in range(3)]
+    dV = np.stack(
+        [(potential_energy(p, q + h * eye[k]) - potential_energy(p, q - h * eye[k])) / (2 * h) for k in range(3)],
+        axis=-1,
+    )
+    tau = np.einsum("nij,nj->ni", M, qdd) + dV
+    for i in range(3):
+        for k in range(3):
+            tau[:, i] += np.einsum("nj,nj->n", dM[k][:, i, :], qd) * qd[:, k]
+        tau[:, i] -= 0.5 * np.einsum("nj,njk,nk->n", qd, dM[i], qd)
+    if F is not None:
+        tip = lambda x: geometry(p, x)[0][3]  # noqa: E731
+        Jtip = np.stack([(tip(q + h * eye[k]) - tip(q - h * eye[k])) / (2 * h) for k in range(3)], axis=-1)
+        tau -= np.einsum("nak,na->nk", Jtip, np.asarray(F, dtype=float))
+    return tau
+
+
+# --------------------------------------------------------------------------------------------
+# self-checks of the references (run whether or not the module exists)
+# --------------------------------------------------------------------------------------------
+def test_reference_velocities_are_derivatives_of_positions():
+    """com_velocities (thesis r1..r12) and tip_jacobian_thesis (r13..r18) against 4th-order
+    central differences of the spec positions (h = 1e-3: truncation ~h^4/30 * |x^(5)| ~ 1e-13 m,
+    round-off ~eps*|x|/h ~ 1e-12 m; asserted at 1e-9 m/s relative to |v| ~ 1 m/s)."""
+    rng = np.random.default_rng(11)
+    for p in [THESIS] + [random_params(rng) for _ in range(5)]:
+        q, qd, _, _ = random_states(rng, 50, False)
+        h = 1e-3
+
+        def diff(fn):
+            return (-fn(q + 2 * h * qd) + 8 * fn(q + h * qd) - 8 * fn(q - h * qd) + fn(q - 2 * h * qd)) / (12 * h)
+
+        vG = com_velocities(p, q, qd)
+        for i in range(3):
+            fd = diff(lambda x: geometry(p, x)[1][i])
+            np.testing.assert_allclose(vG[i], fd, rtol=0, atol=1e-9 * (1 + np.abs(fd).max()))
+        v_tip = np.einsum("nak,nk->na", tip_jacobian_thesis(p, q), qd)
+        fd = diff(lambda x: geometry(p, x)[0][3])
+        np.testing.assert_allclose(v_tip, fd, rtol=0, atol=1e-9 * (1 + np.abs(fd).max()))
+
+
+def test_reference_corrected_thesis_equals_textbook():
+    """Corrected Eq 3.55/3.56 == Spong two-link form: pure algebra, 1e-12 relative."""
+    rng = np.random.default_rng(1)
+    for l, m2, m3, g in TWO_LINK_CASES:
+        q, qd, qdd, _ = random_states(rng, 300, False)
+        t1, t2 = spong_two_link(m2, m3, l, l / 2, l / 2, m2 * l**2 / 12, m3 * l**2 / 12, g, q, qd, qdd)
+        ref = np.stack([t1, t2], -1)
+        th = np.stack([thesis_eq_3_56(m2, m3, l, g, q, qd, qdd), thesis_eq_3_55(m3, l, g, q, qd, qdd)], -1)
+        scale = torque_scale(two_link_params(l, m2, m3, g), qd, qdd)
+        assert_close(th, ref, scale, 1e-12, "corrected thesis vs Spong")
+
+
+def test_reference_rnea_equals_textbook_and_lagrange():
+    """The two general references agree with each other (and RNEA with Spong on the two-link
+    case), so a disagreement with the module is the module's, not the references'."""
+    rng = np.random.default_rng(2)
+    for l, m2, m3, g in TWO_LINK_CASES:
+        p = two_link_params(l, m2, m3, g)
+        q, qd, qdd, _ = random_states(rng, 200, False)
+        t1, t2 = spong_two_link(m2, m3, l, l / 2, l / 2, p.J[0], p.J[1], g, q, qd, qdd)
+        tau = rnea(p, q, qd, qdd)
+        scale = torque_scale(p, qd, qdd)
+        assert_close(tau[:, :2], np.stack([t1, t2], -1), scale, 1e-12, "RNEA vs Spong")
+        assert np.all(np.abs(tau[:, 2]) <= 1e-12 * scale)
+    for p in [THESIS] + [random_params(rng) for _ in range(5)]:
+        for with_force in (False, True):
+            q, qd, qdd, F = random_states(rng, 100, with_force)
+            assert_close(
+                lagrange_tau(p, q, qd, qdd, F), rnea(p, q, qd, qdd, F),
+                torque_scale(p, qd, qdd, F), RTOL_FD, "Lagrange vs RNEA",
+            )
+
+
+def test_reference_rnea_static_hand_checks():
+    """Static: tau_i = g * sum_{k>=i} m_k (x_Gk - x_Oi) (holding the weights), and with g = 0,
+    massless-free-space static state, tau = -J_tip^T F with the thesis's r13..r18."""
+    rng = np.random.default_rng(3)
+    for p in [THESIS] + [random_params(rng) for _ in range(5)]:
+        q, _, _, F = random_states(rng, 100, True)
+        zero = np.zeros_like(q)
+        pins, coms = geometry(p, q)
+        hand = np.stack(
+            [p.g * sum(p.m[k] * (coms[k][:, 0] - pins[i][:, 0]) for k in range(i, 3)) for i in range(3)], -1
+        )
+        scale = torque_scale(p, zero, zero)
+        assert_close(rnea(p, q, zero, zero), hand, scale, 1e-12, "RNEA static gravity")
+        p0 = Params(p.l, p.d, p.s, p.m, p.J, 0.0)
+        jt = -np.einsum("nak,na->nk", tip_jacobian_thesis(p, q), F)
+        assert_close(rnea(p0, q, zero, zero, F), jt, torque_scale(p0, zero, zero, F), 1e-12, "RNEA static tip force")
+
+
+# --------------------------------------------------------------------------------------------
+# 1. two-link textbook case
+# --------------------------------------------------------------------------------------------
+def test_two_link_matches_corrected_textbook():
+    """tau2, tau3 of the module on the section-3.2 two-link arm (massless bucket of arbitrary
+    length moving arbitrarily) equal Spong == corrected Eqs 3.55/3.56; bucket torque ~ 0."""
+    rng = np.random.default_rng(10)
+    for l, m2, m3, g in TWO_LINK_CASES:
+        p = two_link_params(l, m2, m3, g)
+        q, qd, qdd, _ = random_states(rng, 300, False)
+        tau = module_tau(p, q, qd, qdd)
+        assert tau.shape == (300, 3)
+        t1, t2 = spong_two_link(m2, m3, l, l / 2, l / 2, p.J[0], p.J[1], g, q, qd, qdd)
+        scale = torque_scale(p, qd, qdd)
+        assert_close(tau[:, :2], np.stack([t1, t2], -1), scale, RTOL_EXACT, "two-link vs Spong")
+        thesis = np.stack([thesis_eq_3_56(m2, m3, l, g, q, qd, qdd), thesis_eq_3_55(m3, l, g, q, qd, qdd)], -1)
+        assert_close(tau[:, :2], thesis, scale, RTOL_EXACT, "two-link vs corrected Eqs 3.55/3.56")
+        # bucket joint: nothing to carry. Absolute bound from the floor argument (1e-12 S).
+        assert np.max(np.abs(tau[:, 2]) / scale) <= 1e-12, "massless bucket needs no torque"
+
+
+def test_two_link_misprinted_eq_3_56_does_not_match():
+    """Documents erratum (notes item 2): Eq 3.56 as printed differs from the textbook (and from
+    the module) by exactly -1/2 m3 l^2 (theta2dot^2 - theta3dot^2) sin(theta3)
+    + 1/2 m3 g (1 - l) cos(theta2 + theta3); on generic states that is a relative error >> 1e-3."""
+    rng = np.random.default_rng(12)
+    l, m2, m3, g = 1.16, 14.66, 13.92, 9.81  # l != 1 m, else the missing factor l is invisible
+    q, qd, qdd, _ = random_states(rng, 300, False)
+    right = thesis_eq_3_56(m2, m3, l, g, q, qd, qdd, corrected=True)
+    printed = thesis_eq_3_56(m2, m3, l, g, q, qd, qdd, corrected=False)
+    t2, t3 = q[:, 0], q[:, 1]
+    delta = -0.5 * m3 * l**2 * (qd[:, 0] ** 2 - qd[:, 1] ** 2) * np.sin(t3) + 0.5 * m3 * g * (1 - l) * np.cos(t2 + t3)
+    np.testing.assert_allclose(printed - right, delta, rtol=1e-10, atol=1e-10)
+    rel_printed = np.abs(printed - right) / np.abs(right)
+    assert np.median(rel_printed) > 1e-3
+    tau2 = module_tau(two_link_params(l, m2, m3, g), q, qd, qdd)[:, 0]
+    assert np.median(np.abs(tau2 - printed) / np.abs(printed)) > 1e-3, "module follows the misprint"
+    # The velocity misprint alone, isolated: state with theta2dot != theta3dot, theta3 = 90 deg.
+    qs, qds, qdds = np.array([[0.3, np.pi / 2, 0.0]]), np.array([[2.0, 0.5, 0.0]]), np.zeros((1, 3))
+    tau_s = module_tau(two_link_params(l, m2, m3, g), qs, qds, qdds)[0, 0]
+    gap = abs(tau_s - thesis_eq_3_56(m2, m3, l, g, qs, qds, qdds, corrected=False)[0])
+    assert gap > 0.5 * 0.5 * m3 * l**2 * (2.0**2 - 0.5**2) - 1.0
+
+
+# --------------------------------------------------------------------------------------------
+# 2. recursive Newton-Euler
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("with_force", [False, True], ids=["free", "tip-force"])
+def test_rnea_thesis_design(with_force):
+    """Thesis Tables 6.1-6.3 parameters, 400 seeded random states (q in [-pi, pi], qd in
+    [-2.5, 2.5] rad/s, qdd in [-8, 8] rad/s^2, |F_x|,|F_y| <= 6 kN): 1e-9 relative."""
+    rng = np.random.default_rng(20 + with_force)
+    q, qd, qdd, F = random_states(rng, 400, with_force)
+    assert_close(
+        module_tau(THESIS, q, qd, qdd, F), rnea(THESIS, q, qd, qdd, F),
+        torque_scale(THESIS, qd, qdd, F), RTOL_EXACT, f"RNEA thesis design, force={with_force}",
+    )
+
+
+@pytest.mark.parametrize("with_force", [False, True], ids=["free", "tip-force"])
+def test_rnea_random_parameters(with_force):
+    """60 random parameter sets (sigma of both signs, d unrelated to l, g in [0, 20]) x 20
+    states each: 1e-9 relative."""
+    rng = np.random.default_rng(30 + with_force)
+    for k in range(60):
+        p = random_params(rng)
+        q, qd, qdd, F = random_states(rng, 20, with_force)
+        assert_close(
+            module_tau(p, q, qd, qdd, F), rnea(p, q, qd, qdd, F),
+            torque_scale(p, qd, qdd, F), RTOL_EXACT, f"RNEA random params #{k}, force={with_force}",
+        )
+
+
+_pos = lambda lo, hi: st.floats(lo, hi, allow_nan=False, allow_infinity=False)  # noqa: E731
+
+
+@settings(max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    l=st.tuples(_pos(0.05, 3.0), _pos(0.05, 3.0), _pos(0.05, 3.0)),
+    d=st.tuples(_pos(0.0, 2.0), _pos(0.0, 2.0), _pos(0.0, 2.0)),
+    s=st.tuples(_pos(-np.pi, np.pi), _pos(-np.pi, np.pi), _pos(-np.pi, np.pi)),
+    m=st.tuples(_pos(0.0, 100.0), _pos(0.0, 100.0), _pos(0.0, 100.0)),
+    J=st.tuples(_pos(0.0, 20.0), _pos(0.0, 20.0), _pos(0.0, 20.0)),
+    g=_pos(0.0, 20.0),
+    q=st.tuples(_pos(-4.0, 4.0), _pos(-4.0, 4.0), _pos(-4.0, 4.0)),
+    qd=st.tuples(_pos(-3.0, 3.0), _pos(-3.0, 3.0), _pos(-3.0, 3.0)),
+    qdd=st.tuples(_pos(-10.0, 10.0), _pos(-10.0, 10.0), _pos(-10.0, 10.0)),
+    F=st.one_of(st.none(), st.tuples(_pos(-1e4, 1e4), _pos(-1e4, 1e4))),
+)
+def test_rnea_hypothesis(l, d, s, m, J, g, q, qd, qdd, F):
+    """Property form of the RNEA comparison over the whole parameter box, including edge
+    values (zero masses, d = 0, sigma = +-pi); 1e-9 relative with the documented floor."""
+    p = Params(*(np.array(x, dtype=float) for x in (l, d, s, m, J)), g=float(g))
+    q, qd, qdd = (np.array([x], dtype=float) for x in (q, qd, qdd))
+    F = None if F is None else np.array([F], dtype=float)
+    assert_close(module_tau(p, q, qd, qdd, F), rnea(p, q, qd, qdd, F), torque_scale(p, qd, qdd, F), RTOL_EXACT, "hypothesis")
+
+
+def test_tip_force_sign_and_superposition():
+    """tau(F) - tau(0) = -J_tip^T F exactly (thesis r13..r18), i.e. F is the soil's force ON the
+    bucket at O4 and enters linearly; a pure gravity-free static state gives exactly that."""
+    rng = np.random.default_rng(40)
+    q, qd, qdd, F = random_states(rng, 200, True)
+    jt = -np.einsum("nak,na->nk", tip_jacobian_thesis(THESIS, q), F)
+    diff = module_tau(THESIS, q, qd, qdd, F) - module_tau(THESIS, q, qd, qdd)
+    assert_close(diff, jt, torque_scale(THESIS, qd, qdd, F), RTOL_EXACT, "tau(F) - tau(0)")
+    # sanity of the sign on one hand-made state: arm stretched horizontally, soil pushes the tip
+    # straight up with 1 kN -> every joint torque is -1000 N * (x_tip - x_joint).
+    p0 = Params(THESIS.l, THESIS.d, THESIS.s, np.zeros(3), np.zeros(3), 0.0)
+    z = np.zeros((1, 3))
+    tau = module_tau(p0, z, z, z, np.array([[0.0, 1000.0]]))[0]
+    reach = THESIS.l.sum()
+    expected = -1000.0 * np.array([reach, reach - THESIS.l[0], THESIS.l[2]])
+    np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-9)
+
+
+def test_static_gravity_hand_check():
+    """Zero velocity and acceleration: tau_i = g * sum_{k>=i} m_k (x_Gk - x_Oi)."""
+    rng = np.random.default_rng(41)
+    q, _, _, _ = random_states(rng, 200, False)
+    zero = np.zeros_like(q)
+    pins, coms = geometry(THESIS, q)
+    hand = np.stack(
+        [THESIS.g * sum(THESIS.m[k] * (coms[k][:, 0] - pins[i][:, 0]) for k in range(i, 3)) for i in range(3)], -1
+    )
+    assert_close(module_tau(THESIS, q, zero, zero), hand, torque_scale(THESIS, zero, zero), RTOL_EXACT, "static gravity")
+
+
+# --------------------------------------------------------------------------------------------
+# 3. Lagrange from the energies
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("with_force", [False, True], ids=["free", "tip-force"])
+def test_lagrange_finite_differences(with_force):
+    """M(q) by polarisation (exact), dM/dq, dV/dq, dO4/dq by central differences, h = 1e-5.
+    Error budget: truncation h^2/6 * |f'''| ~ 1e-11 * (M ~ 1e2 kg m^2) ~ 2e-9 per derivative;
+    round-off eps * |M| / h ~ 2e-16 * 1e2 / 1e-5 ~ 2e-9; multiplied by qd^2 <= ~20 this is
+    < 1e-7 * S. Asserted at 1e-7 relative (observed ~1e-10)."""
+    rng = np.random.default_rng(50 + with_force)
+    for p in [THESIS] + [random_params(rng) for _ in range(10)]:
+        q, qd, qdd, F = random_states(rng, 40, with_force)
+        assert_close(
+            module_tau(p, q, qd, qdd, F), lagrange_tau(p, q, qd, qdd, F),
+            torque_scale(p, qd, qdd, F), RTOL_FD, f"Lagrange, force={with_force}",
+        )
+
+
+def test_mass_matrix_from_unit_accelerations():
+    """With g = 0 and qd = 0, tau(qdd = e_j) is column j of M(q): compare with the polarised
+    kinetic energy (both exact -> 1e-9 relative); M symmetric positive definite."""
+    rng = np.random.default_rng(52)
+    for p in [THESIS] + [random_params(rng) for _ in range(5)]:
+        p0 = Params(p.l, p.d, p.s, p.m, p.J, 0.0)
+        q = rng.uniform(-np.pi, np.pi, (30, 3))
+        zero = np.zeros_like(q)
+        M_ref = mass_matrix(p0, q)
+        assert np.all(np.linalg.eigvalsh(M_ref) > 0)
+        for j in range(3):
+            e = np.zeros_like(q)
+            e[:, j] = 1.0
+            col = module_tau(p0, q, zero, e)
+            assert_close(col, M_ref[:, :, j], torque_scale(p0, zero, e), RTOL_EXACT, f"M column {j}")
+
+
+# --------------------------------------------------------------------------------------------
+# 4. power balance along a smooth trajectory
+# --------------------------------------------------------------------------------------------
+def _quintic_trajectory(rng):
+    c = rng.uniform(-1.0, 1.0, (6, 3)) * np.array([[2.0], [1.5], [1.5], [1.0], [0.8], [0.5]])
+
+    def traj(t):
+        t = np.asarray(t, dtype=float)[:, None]
+        q = sum(c[k] * t**k for k in range(6))
+        qd = sum(k * c[k] * t ** (k - 1) for k in range(1, 6))
+        qdd = sum(k * (k - 1) * c[k] * t ** (k - 2) for k in range(2, 6))
+        return q, qd, qdd
+
+    F0, F1 = rng.uniform(-5000, 5000, 2), rng.uniform(-2000, 2000, 2)
+    force = lambda t: F0 + F1 * np.sin(3.0 * np.asarray(t))[:, None]  # noqa: E731
+    return traj, force
+
+
+@pytest.mark.parametrize("with_force", [False, True], ids=["free", "tip-force"])
+def test_power_balance(with_force):
+    """sum(tau * qd) = d(T + V)/dt - F . v_tip along quintic q(t) (analytic qd, qdd), t in
+    [0, 1] s. d(T+V)/dt and v_tip = dO4/dt by 4th-order central differences in time, h = 1e-3:
+    truncation h^4/30 * |E^(5)| ~ 3e-14 * 1e6 ~ 3e-8 W, round-off ~ eps |E| / h ~ 1e-9 W,
+    against powers of 1e2-1e4 W (floor 1e-3 * S * sum|qd|). Asserted at 1e-6 relative."""
+    rng = np.random.default_rng(60 + with_force)
+    h = 1e-3
+    t = np.linspace(0.0, 1.0, 41)
+    for p in [THESIS, random_params(rng), random_params(rng)]:
+        traj, force = _quintic_trajectory(rng)
+        q, qd, qdd = traj(t)
+        F = force(t) if with_force else None
+        power = np.sum(module_tau(p, q, qd, qdd, F) * qd, axis=-1)
+
+        def energy(tt):
+            qq, qqd, _ = traj(tt)
+            return kinetic_energy(p, qq, qqd) + potential_energy(p, qq)
+
+        def ddt(fn):
+            return (-fn(t + 2 * h) + 8 * fn(t + h) - 8 * fn(t - h) + fn(t - 2 * h)) / (12 * h)
+
+        expected = ddt(energy)
+        if with_force:
+            v_tip = ddt(lambda tt: geometry(p, traj(tt)[0])[0][3])
+            expected = expected - np.sum(F * v_tip, axis=-1)
+        scale = torque_scale(p, qd, qdd, F) * np.abs(qd).sum(axis=-1)
+        assert_close(power[:, None], expected[:, None], scale, RTOL_POWER, f"power balance, force={with_force}")
+
+
+# --------------------------------------------------------------------------------------------
+# 5. vectorisation
+# --------------------------------------------------------------------------------------------
+def test_vectorisation_and_shapes():
+    """N stacked states == N single-state (1, 3) calls (to 1e-13: only summation order may
+    differ); shapes (N, 3) kept for N = 1 and N = 257; inputs not modified; tip_force_n=None ==
+    zeros; float output, finite."""
+    rng = np.random.default_rng(70)
+    for with_force in (False, True):
+        q, qd, qdd, F = random_states(rng, 257, with_force)
+        copies = [x.copy() for x in (q, qd, qdd)] + ([F.copy()] if with_force else [])
+        stacked = module_tau(THESIS, q, qd, qdd, F)
+        assert stacked.shape == (257, 3)
+        assert np.all(np.isfinite(stacked))
+        for orig, cpy in zip((q, qd, qdd, F) if with_force else (q, qd, qdd), copies):
+            np.testing.assert_array_equal(orig, cpy)
+        singles = np.concatenate(
+            [
+                module_tau(THESIS, q[i : i + 1], qd[i : i + 1], qdd[i : i + 1], None if F is None else F[i : i + 1])
+                for i in range(len(q))
+            ]
+        )
+        assert singles.shape == (257, 3)
+        assert_close(stacked, singles, torque_scale(THESIS, qd, qdd, F), 1e-13, "stacked vs single")
+    q, qd, qdd, F = random_states(rng, 1, True)
+    one = module_tau(THESIS, q, qd, qdd, F)
+    assert one.shape == (1, 3)
+    assert_close(one, rnea(THESIS, q, qd, qdd, F), torque_scale(THESIS, qd, qdd, F), RTOL_EXACT, "N = 1")
+    np.testing.assert_array_equal(module_tau(THESIS, q, qd, qdd, None), module_tau(THESIS, q, qd, qdd, np.zeros((1, 2))))
+
+
+def test_default_gravity_is_9_81():
+    rng = np.random.default_rng(71)
+    q, qd, qdd, _ = random_states(rng, 20, False)
+    kw = THESIS.kwargs()
+    del kw["gravity_m_s2"]
+    tau = np.asarray(inverse_dynamics(q, qd, qdd, **kw))
+    assert_close(tau, rnea(THESIS, q, qd, qdd), torque_scale(THESIS, qd, qdd), RTOL_EXACT, "default g")
+
+
+# --------------------------------------------------------------------------------------------
+# 6. design wrapper
+# --------------------------------------------------------------------------------------------
+def _design_params(design) -> Params:
+    links = [design.links.boom, design.links.arm, design.links.bucket]
+    return Params(
+        l=np.array([k.length_m for k in links], dtype=float),
+        d=np.array([k.com_from_distal_pin_m for k in links], dtype=float),
+        s=np.array([k.com_angle_rad for k in links], dtype=float),
+        m=np.array([k.mass_kg for k in links], dtype=float),
+        J=np.array([k.inertia_kg_m2 for k in links], dtype=float),
+        g=float(design.gravity_m_s2),
+    )
+
+
+def test_design_wrapper_matches_inverse_dynamics():
+    """es.joint_torques(design, ...) == inverse_dynamics with the design's parameters unpacked
+    (same computation: 1e-13), with and without tip force."""
+    import excavator_sizing as es
+
+    design = es.load_design()
+    p = _design_params(design)
+    rng = np.random.default_rng(80)
+    for with_force in (False, True):
+        q, qd, qdd, F = random_states(rng, 100, with_force)
+        wrapped = np.asarray(es.joint_torques(design, q, qd, qdd, tip_force=F), dtype=float)
+        assert wrapped.shape == (100, 3)
+        assert_close(wrapped, module_tau(p, q, qd, qdd, F), torque_scale(p, qd, qdd, F), 1e-13, "wrapper")
+    q, qd, qdd, _ = random_states(rng, 10, False)
+    np.testing.assert_array_equal(
+        np.asarray(es.joint_torques(design, q, qd, qdd)), np.asarray(es.joint_torques(design, q, qd, qdd, tip_force=None))
+    )
+
+
+def test_bundled_design_is_thesis_tables():
+    """The bundled reference design carries Tables 6.1-6.3 (lengths from mm, sigma from deg)."""
+    import excavator_sizing as es
+
+    p = _design_params(es.load_design())
+    for name in ("l", "d", "s", "m", "J"):
+        np.testing.assert_allclose(getattr(p, name), getattr(THESIS, name), rtol=1e-12, err_msg=name)
+    assert p.g == pytest.approx(9.81, rel=1e-12)
