@@ -1,0 +1,30 @@
+"""excavator-sizing: size the hydraulics of a small backhoe excavator from first-principles dynamics.
+
+Public API (SI units; q, qd, qdd are (N, 3) arrays for boom, arm, bucket)::
+
+    import excavator_sizing as es
+    design = es.load_design()                      # the bundled thesis machine
+    lo_hi = es.joint_ranges(design)                # (3, 2) [rad]
+    t, q, qd, qdd = es.plan_trajectory(design, lo_hi[:, 0], lo_hi[:, 1], 10.0)
+    tau = es.joint_torques(design, q, qd, qdd)     # (N, 3) [N m]
+
+Nothing here imports matplotlib or pandas: those load only with the report.
+"""
+
+__version__ = "0.1.0"
+
+from .design import Design, DesignError, load_design  # noqa: E402
+from .dynamics import bias_torques, inverse_dynamics, joint_torques, mass_matrix, tip_jacobian, tip_position  # noqa: E402
+from .kinematics import (  # noqa: E402
+    cylinder_jacobians,
+    cylinder_lengths,
+    joint_angles_from_lengths,
+    joint_ranges,
+    link_points,
+)
+
+__all__ = [
+    "Design", "DesignError", "load_design", "joint_ranges", "cylinder_lengths", "cylinder_jacobians",
+    "joint_angles_from_lengths", "link_points", "inverse_dynamics", "joint_torques", "mass_matrix",
+    "bias_torques", "tip_position", "tip_jacobian",
+]

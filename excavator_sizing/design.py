@@ -1,0 +1,652 @@
+"""The design file: TOML in, frozen dataclasses out, SI units inside.
+
+The file is read once, at the edge, by :func:`load_design`. Every key carries its unit in its name
+(``length_mm``, ``pressure_mpa``); the loader converts to SI and validates. Any problem raises one
+:class:`DesignError` whose message names the dotted key and says what would fix it.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+REFERENCE_DESIGN = DATA_DIR / "designs" / "jkuat-backhoe.toml"
+JOINTS = ("boom", "arm", "bucket")
+HP_W = 745.699872
+
+
+class DesignError(ValueError):
+    """A design file that cannot be used; the message names the key and the fix."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(f"{key}: {message}" if key else message)
+
+
+# ----------------------------------------------------------------------------- dataclasses
+
+
+@dataclass(frozen=True)
+class Link:
+    """A rigid link (thesis Tables 6.1-6.3)."""
+
+    length_m: float
+    com_from_distal_pin_m: float
+    com_angle_rad: float
+    mass_kg: float
+    inertia_kg_m2: float
+
+
+@dataclass(frozen=True)
+class Links:
+    boom: Link
+    arm: Link
+    bucket: Link
+
+    def __iter__(self):
+        return iter((self.boom, self.arm, self.bucket))
+
+
+@dataclass(frozen=True)
+class Pin:
+    """A pin in the frame of the body it sits on (``linkage`` pins carry no coordinates)."""
+
+    body: str
+    x_m: float = 0.0
+    y_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A single-rod double-acting cylinder (thesis Table 4.1) and its two pins."""
+
+    name: str
+    bore_m: float
+    rod_m: float
+    barrel_length_m: float
+    rod_length_m: float
+    stroke_m: float
+    piston_length_m: float
+    end_cap_head_m: float
+    end_cap_rod_m: float
+    bracket_head_m: float
+    bracket_rod_m: float
+    piston_rod_mass_kg: float
+    radial_clearance_m: float
+    head_dead_volume_m3: float
+    rod_dead_volume_m3: float
+    barrel_pin: Pin
+    rod_pin: Pin
+
+    @property
+    def closed_length_m(self) -> float:
+        """Pin-to-pin length fully retracted [m] (brackets + end caps + barrel)."""
+        return (self.bracket_head_m + self.end_cap_head_m + self.barrel_length_m
+                + self.end_cap_rod_m + self.bracket_rod_m)
+
+    @property
+    def extended_length_m(self) -> float:
+        """Pin-to-pin length fully extended [m]."""
+        return self.closed_length_m + self.stroke_m
+
+    @property
+    def piston_area_m2(self) -> float:
+        return math.pi * self.bore_m ** 2 / 4.0
+
+    @property
+    def annulus_area_m2(self) -> float:
+        return math.pi * (self.bore_m ** 2 - self.rod_m ** 2) / 4.0
+
+
+@dataclass(frozen=True)
+class Cylinders:
+    boom: Cylinder
+    arm: Cylinder
+    bucket: Cylinder
+
+    def __iter__(self):
+        return iter((self.boom, self.arm, self.bucket))
+
+
+@dataclass(frozen=True)
+class Linkage:
+    """Bucket four-bar D-L-K-G: L fixed on the arm, G fixed on the bucket."""
+
+    arm_pin_m: tuple[float, float]
+    bucket_pin_m: tuple[float, float]
+    side_link_m: float
+    coupler_m: float
+
+
+@dataclass(frozen=True)
+class Joints:
+    """Joint-range rule: a nominal pose per joint, optional explicit ranges [rad]."""
+
+    min_transmission_angle_rad: float
+    nominal_rad: tuple[float, float, float]
+    explicit_ranges_rad: tuple  # per joint: (min, max) or None
+
+
+@dataclass(frozen=True)
+class Pump:
+    supply_pressure_pa: float
+    max_pressure_pa: float
+    max_flow_m3_s: float
+    max_speed_rpm: float
+    efficiency: float
+
+
+@dataclass(frozen=True)
+class Valves:
+    discharge_coefficient: float
+    port_radius_m: float
+    max_flow_m3_s: float
+    max_pressure_pa: float
+    dead_band_m: float
+
+
+@dataclass(frozen=True)
+class Fluid:
+    bulk_modulus_pa: float
+    density_kg_m3: float
+    dynamic_viscosity_pa_s: float
+    vapour_pressure_pa: float
+
+
+@dataclass(frozen=True)
+class Engine:
+    rated_power_w: float
+
+
+@dataclass(frozen=True)
+class Soil:
+    model: str
+    critical_force_n: float
+    soil_tool_friction_rad: float
+    rake_angle_rad: float
+    internal_friction_rad: float
+    cutting_angle_rad: float | None
+    cohesion_pa: float
+    bulk_density_kg_m3: float
+    bucket_width_m: float
+    cut_depth_m: float
+    swept_volume_m3: float
+    edge_angle_rad: float
+
+
+@dataclass(frozen=True)
+class Duty:
+    cycle_time_s: float
+    initial_cycle_time_s: float
+    samples: int
+    profile: str
+
+
+@dataclass(frozen=True)
+class Sizing:
+    bore_catalogue: str
+    port_catalogue: str
+    pressure_area_rule: str
+    valve_flow_margin: float
+    buckling_safety_factor: float
+    rod_elastic_modulus_pa: float
+    power_basis: str
+
+
+@dataclass(frozen=True)
+class Design:
+    """A whole machine, in SI units."""
+
+    name: str
+    title: str
+    assumptions: tuple[str, ...]
+    gravity_m_s2: float
+    links: Links
+    joints: Joints
+    linkage: Linkage | None
+    cylinders: Cylinders
+    pump: Pump
+    valves: Valves
+    fluid: Fluid
+    engine: Engine
+    soil: Soil
+    duty: Duty
+    sizing: Sizing
+    source: str = ""
+    sha256: str = ""
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+
+# ----------------------------------------------------------------------------- schema
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class F:
+    """One key of the schema: kind, factor to SI, bounds, default."""
+
+    kind: str = "float"  # float | int | str | pin | point | strlist
+    scale: float = 1.0
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    default: Any = REQUIRED
+    choices: tuple[str, ...] = ()
+    hint: str = ""
+
+
+MM = 1e-3
+DEG = math.pi / 180.0
+POS_MM = F(scale=MM, gt=0.0, hint="a positive length in millimetres")
+NONNEG_MM = F(scale=MM, ge=0.0, hint="a length in millimetres, 0 or more")
+ANGLE = F(scale=DEG, ge=-360.0, le=360.0, hint="an angle in degrees")
+
+LINK = {
+    "length_mm": POS_MM,
+    "com_from_distal_pin_mm": NONNEG_MM,
+    "com_angle_deg": ANGLE,
+    "mass_kg": F(gt=0.0, hint="a positive mass in kg"),
+    "inertia_kg_m2": F(gt=0.0, hint="a positive centroidal inertia in kg m2"),
+}
+CYLINDER = {
+    "bore_mm": POS_MM,
+    "rod_mm": POS_MM,
+    "barrel_length_mm": POS_MM,
+    "rod_length_mm": POS_MM,
+    "stroke_mm": POS_MM,
+    "piston_length_mm": POS_MM,
+    "end_cap_head_mm": NONNEG_MM,
+    "end_cap_rod_mm": NONNEG_MM,
+    "bracket_head_mm": NONNEG_MM,
+    "bracket_rod_mm": NONNEG_MM,
+    "piston_rod_mass_kg": F(gt=0.0, hint="a positive mass in kg"),
+    "radial_clearance_um": F(scale=1e-6, gt=0.0, le=1000.0, hint="a clearance in micrometres"),
+    "head_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3 (a real chamber is never empty)"),
+    "rod_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3"),
+    "barrel_pin": F(kind="pin"),
+    "rod_pin": F(kind="pin"),
+}
+JOINT_RANGE = {
+    "nominal_deg": F(scale=DEG, ge=-360.0, le=360.0,
+                     hint="an angle in degrees of a pose inside the joint's working range (it selects the assembly branch)"),
+    "min_deg": F(scale=DEG, ge=-360.0, le=360.0, default=None, hint="an angle in degrees"),
+    "max_deg": F(scale=DEG, ge=-360.0, le=360.0, default=None, hint="an angle in degrees"),
+}
+SCHEMA: dict[str, Any] = {
+    "design": {
+        "name": F(kind="str", hint="a short name used for the report folder"),
+        "title": F(kind="str", default=""),
+        "assumptions": F(kind="strlist", default=()),
+    },
+    "environment": {"gravity_m_s2": F(gt=0.0, default=9.81, hint="gravity in m/s2, e.g. 9.81")},
+    "links": {j: LINK for j in JOINTS},
+    "joints": {
+        "min_transmission_angle_deg": F(scale=DEG, gt=0.0, lt=90.0, default=15.0,
+                                        hint="an angle between 0 and 90 degrees"),
+        **{j: JOINT_RANGE for j in JOINTS},
+    },
+    "linkage": ("optional", {
+        "arm_pin": F(kind="point"),
+        "bucket_pin": F(kind="point"),
+        "side_link_mm": POS_MM,
+        "coupler_mm": POS_MM,
+    }),
+    "cylinders": {j: CYLINDER for j in JOINTS},
+    "pump": {
+        "supply_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, hint="a pressure in MPa, e.g. 14.5"),
+        "max_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, hint="a pressure in MPa"),
+        "max_flow_l_min": F(scale=1e-3 / 60.0, gt=0.0, hint="a flow in L/min"),
+        "max_speed_rpm": F(gt=0.0, hint="a speed in rpm"),
+        "efficiency": F(gt=0.0, le=1.0, default=0.85, hint="a fraction in (0, 1]"),
+    },
+    "valves": {
+        "discharge_coefficient": F(gt=0.0, le=1.0, hint="a discharge coefficient with 0 < C_d <= 1, e.g. 0.61"),
+        "port_diameter_mm": POS_MM,
+        "max_flow_l_min": F(scale=1e-3 / 60.0, gt=0.0, hint="a flow in L/min"),
+        "max_pressure_mpa": F(scale=1e6, gt=0.0, hint="a pressure in MPa"),
+        "dead_band_mm": F(scale=MM, ge=0.0, default=0.0, hint="a length in mm, 0 or more"),
+    },
+    "fluid": {
+        "bulk_modulus_mpa": F(scale=1e6, gt=0.0, hint="a bulk modulus in MPa, e.g. 1600"),
+        "density_kg_m3": F(gt=0.0, hint="a density in kg/m3, e.g. 850"),
+        "dynamic_viscosity_pa_s": F(gt=0.0, lt=10.0, hint="a dynamic viscosity in Pa s"),
+        "vapour_pressure_kpa": F(scale=1e3, ge=-101.325, le=0.0, default=-100.0,
+                                 hint="a gauge pressure in kPa between -101.325 and 0"),
+    },
+    "engine": {"rated_power_hp": F(scale=HP_W, gt=0.0, hint="a power in hp, e.g. 6.5")},
+    "soil": {
+        "model": F(kind="str", choices=("critical-force", "wedge"), default="critical-force"),
+        "critical_force_kn": F(scale=1e3, ge=0.0, default=0.0, hint="a force in kN, 0 or more"),
+        "soil_tool_friction_deg": F(scale=DEG, ge=0.0, lt=90.0, hint="an angle in [0, 90) degrees"),
+        "rake_angle_deg": F(scale=DEG, ge=0.0, lt=180.0, hint="an angle in [0, 180) degrees"),
+        "internal_friction_deg": F(scale=DEG, ge=0.0, lt=90.0, hint="an angle in [0, 90) degrees"),
+        "cutting_angle_deg": F(scale=DEG, gt=-90.0, lt=90.0, default=None, hint="an angle in (-90, 90) degrees"),
+        "cohesion_kpa": F(scale=1e3, ge=0.0, hint="a cohesion in kPa, 0 or more"),
+        "bulk_density_kg_m3": F(gt=0.0, hint="a density in kg/m3"),
+        "bucket_width_mm": POS_MM,
+        "cut_depth_mm": POS_MM,
+        "swept_volume_m3": F(ge=0.0, default=0.0, hint="a volume in m3, 0 or more"),
+        "edge_angle_deg": F(scale=DEG, ge=-180.0, le=180.0, default=0.0, hint="an angle in degrees"),
+    },
+    "duty": {
+        "cycle_time_s": F(gt=0.0, le=3600.0, hint="a time in seconds, e.g. 10"),
+        "initial_cycle_time_s": F(gt=0.0, le=3600.0, default=None, hint="a time in seconds"),
+        "samples": F(kind="int", ge=11, le=1_000_000, default=1001, hint="a whole number from 11 to 1000000"),
+        "profile": F(kind="str", choices=("quintic", "cubic", "trapezoidal"), default="quintic"),
+    },
+    "sizing": {
+        "bore_catalogue": F(kind="str", choices=("imperial", "iso3320"), default="imperial"),
+        "port_catalogue": F(kind="str", choices=("imperial", "metric"), default="imperial"),
+        "pressure_area_rule": F(kind="str", choices=("working", "full"), default="working"),
+        "valve_flow_margin": F(ge=0.0, lt=1.0, default=0.10, hint="a fraction in [0, 1)"),
+        "buckling_safety_factor": F(ge=1.0, default=3.5, hint="a factor of 1 or more"),
+        "rod_elastic_modulus_gpa": F(scale=1e9, gt=0.0, default=210.0, hint="a modulus in GPa"),
+        "power_basis": F(kind="str", choices=("hydraulic", "mechanical"), default="hydraulic"),
+    },
+}
+BODIES = ("base", "boom", "arm", "bucket", "linkage")
+CYLINDER_BODIES = {"boom": ("base", "boom"), "arm": ("boom", "arm"), "bucket": ("arm", "bucket")}
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def _suggest(key: str, options) -> str:
+    close = difflib.get_close_matches(key, list(options), n=1, cutoff=0.5)
+    return f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(sorted(options))}"
+
+
+def _number(value: Any, key: str, spec: F) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise DesignError(key, f"expected a number, got {type(value).__name__} {value!r}; give {spec.hint or 'a number'}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise DesignError(key, f"must be finite, got {value!r}; give {spec.hint or 'a finite number'}")
+    for bound, ok, word in ((spec.gt, lambda b: v > b, ">"), (spec.ge, lambda b: v >= b, ">="),
+                            (spec.lt, lambda b: v < b, "<"), (spec.le, lambda b: v <= b, "<=")):
+        if bound is not None and not ok(bound):
+            raise DesignError(key, f"must be {word} {bound:g}, got {value!r}; give {spec.hint or 'a value in range'}")
+    return v * spec.scale
+
+
+def _point(value: Any, key: str) -> tuple[float, float]:
+    if not isinstance(value, dict):
+        raise DesignError(key, "expected a table { x_mm = ..., y_mm = ... }")
+    _reject_unknown(value, ("x_mm", "y_mm"), key)
+    out = []
+    for c in ("x_mm", "y_mm"):
+        if c not in value:
+            raise DesignError(f"{key}.{c}", "missing; give the coordinate in millimetres")
+        out.append(_number(value[c], f"{key}.{c}", F(scale=MM, hint="a coordinate in millimetres")))
+    return out[0], out[1]
+
+
+def _pin(value: Any, key: str) -> Pin:
+    if not isinstance(value, dict):
+        raise DesignError(key, "expected a table { body = \"boom\", x_mm = ..., y_mm = ... }")
+    _reject_unknown(value, ("body", "x_mm", "y_mm"), key)
+    body = value.get("body")
+    if body not in BODIES:
+        raise DesignError(f"{key}.body", f"must be one of {', '.join(BODIES)}, got {body!r}")
+    if body == "linkage":
+        if "x_mm" in value or "y_mm" in value:
+            raise DesignError(key, "a linkage pin is the joint K of the four-bar and takes no coordinates; remove x_mm and y_mm")
+        return Pin(body="linkage")
+    x, y = _point({k: v for k, v in value.items() if k != "body"}, key)
+    return Pin(body=body, x_m=x, y_m=y)
+
+
+def _reject_unknown(table: Mapping, valid, prefix: str) -> None:
+    for k in table:
+        if k not in valid:
+            where = f"{prefix}.{k}" if prefix else k
+            raise DesignError(where, "unknown key" + _suggest(k, valid))
+
+
+def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
+    if not isinstance(table, dict):
+        raise DesignError(prefix, f"expected a table, got {type(table).__name__}")
+    _reject_unknown(table, schema, prefix)
+    out = {}
+    for k, spec in schema.items():
+        key = f"{prefix}.{k}" if prefix else k
+        optional = isinstance(spec, tuple) and spec[0] == "optional"
+        sub = spec[1] if optional else spec
+        if isinstance(sub, dict):
+            if k not in table:
+                if optional:
+                    out[k] = None
+                    continue
+                raise DesignError(key, "missing table; add a [" + key + "] section (see the reference design: excavator-size init)")
+            out[k] = _parse(table[k], sub, key)
+            continue
+        if k not in table:
+            if sub.default is REQUIRED:
+                raise DesignError(key, f"missing; give {sub.hint or 'a value'} (see the reference design: excavator-size init)")
+            out[k] = sub.default
+            continue
+        v = table[k]
+        if sub.kind in ("float",):
+            out[k] = _number(v, key, sub)
+        elif sub.kind == "int":
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise DesignError(key, f"expected a whole number, got {v!r}; give {sub.hint}")
+            out[k] = int(_number(v, key, sub))
+        elif sub.kind == "str":
+            if not isinstance(v, str) or not v.strip():
+                raise DesignError(key, f"expected a non-empty text, got {v!r}")
+            if sub.choices and v not in sub.choices:
+                raise DesignError(key, f"must be one of {', '.join(sub.choices)}, got {v!r}")
+            out[k] = v
+        elif sub.kind == "strlist":
+            if not isinstance(v, list) or not all(isinstance(s, str) for s in v):
+                raise DesignError(key, "expected a list of texts")
+            out[k] = tuple(v)
+        elif sub.kind == "pin":
+            out[k] = _pin(v, key)
+        elif sub.kind == "point":
+            out[k] = _point(v, key)
+    return out
+
+
+# ----------------------------------------------------------------------------- overrides
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Split ``KEY=VALUE`` (VALUE in TOML syntax; bare words are taken as text)."""
+    if "=" not in text:
+        raise DesignError(text, "an override must read KEY=VALUE, e.g. cylinders.boom.bore_mm=57.15")
+    key, value = text.split("=", 1)
+    key, value = key.strip(), value.strip()
+    if not key:
+        raise DesignError(text, "an override must read KEY=VALUE")
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value
+    return key, parsed
+
+
+def apply_overrides(raw: dict, overrides) -> dict:
+    """Return a copy of the raw TOML mapping with dotted-key overrides applied."""
+    out = copy.deepcopy(raw)
+    for item in overrides or ():
+        key, value = parse_override(item) if isinstance(item, str) else item
+        parts = key.split(".")
+        node, schema, path = out, SCHEMA, []
+        for p in parts[:-1]:
+            path.append(p)
+            sub = schema.get(p) if isinstance(schema, dict) else None
+            if isinstance(sub, tuple):
+                sub = sub[1]
+            if not isinstance(sub, dict):
+                raise DesignError(".".join(path), "unknown table" + _suggest(p, schema if isinstance(schema, dict) else {}))
+            schema = sub
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise DesignError(".".join(path), "is not a table")
+        last = parts[-1]
+        if isinstance(schema, dict) and last not in schema and not (isinstance(node, dict) and last in ("x_mm", "y_mm", "body")):
+            raise DesignError(key, "unknown key" + _suggest(last, schema))
+        node[last] = value
+    return out
+
+
+# ----------------------------------------------------------------------------- build
+
+
+def _build(raw: dict, source: str, digest: str) -> Design:
+    p = _parse(raw, SCHEMA, "")
+    links = Links(*(Link(**{
+        "length_m": p["links"][j]["length_mm"],
+        "com_from_distal_pin_m": p["links"][j]["com_from_distal_pin_mm"],
+        "com_angle_rad": p["links"][j]["com_angle_deg"],
+        "mass_kg": p["links"][j]["mass_kg"],
+        "inertia_kg_m2": p["links"][j]["inertia_kg_m2"],
+    }) for j in JOINTS))
+    cyls = []
+    for j in JOINTS:
+        c = p["cylinders"][j]
+        key = f"cylinders.{j}"
+        if c["rod_mm"] >= c["bore_mm"]:
+            raise DesignError(f"{key}.rod_mm", f"the rod ({c['rod_mm']*1e3:g} mm) must be thinner than the bore ({c['bore_mm']*1e3:g} mm)")
+        if c["stroke_mm"] + c["piston_length_mm"] > c["barrel_length_mm"] + 1e-12:
+            raise DesignError(f"{key}.stroke_mm", "stroke + piston length must not exceed the barrel length; shorten the stroke or lengthen the barrel")
+        if c["rod_length_mm"] < c["stroke_mm"]:
+            raise DesignError(f"{key}.rod_length_mm", "the rod must be at least as long as the stroke")
+        allowed = CYLINDER_BODIES[j]
+        bodies = {c["barrel_pin"].body, c["rod_pin"].body}
+        ok = bodies == set(allowed) or (j == "bucket" and bodies == {"arm", "linkage"})
+        if not ok:
+            extra = " or arm and linkage" if j == "bucket" else ""
+            raise DesignError(f"{key}.rod_pin.body", f"the {j} cylinder must join {allowed[0]} and {allowed[1]}{extra}; got {sorted(bodies)}")
+        cyls.append(Cylinder(
+            name=j, bore_m=c["bore_mm"], rod_m=c["rod_mm"], barrel_length_m=c["barrel_length_mm"],
+            rod_length_m=c["rod_length_mm"], stroke_m=c["stroke_mm"], piston_length_m=c["piston_length_mm"],
+            end_cap_head_m=c["end_cap_head_mm"], end_cap_rod_m=c["end_cap_rod_mm"],
+            bracket_head_m=c["bracket_head_mm"], bracket_rod_m=c["bracket_rod_mm"],
+            piston_rod_mass_kg=c["piston_rod_mass_kg"], radial_clearance_m=c["radial_clearance_um"],
+            head_dead_volume_m3=c["head_dead_volume_cm3"], rod_dead_volume_m3=c["rod_dead_volume_cm3"],
+            barrel_pin=c["barrel_pin"], rod_pin=c["rod_pin"]))
+    linkage = None
+    if p["linkage"] is not None:
+        lk = p["linkage"]
+        linkage = Linkage(arm_pin_m=lk["arm_pin"], bucket_pin_m=lk["bucket_pin"],
+                          side_link_m=lk["side_link_mm"], coupler_m=lk["coupler_mm"])
+    if any(c.rod_pin.body == "linkage" or c.barrel_pin.body == "linkage" for c in cyls) and linkage is None:
+        raise DesignError("linkage", "the bucket cylinder drives a linkage but there is no [linkage] table; add one (see excavator-size init)")
+    ranges = []
+    for j in JOINTS:
+        r = p["joints"][j]
+        if (r["min_deg"] is None) != (r["max_deg"] is None):
+            missing = "max_deg" if r["max_deg"] is None else "min_deg"
+            raise DesignError(f"joints.{j}.{missing}", "give both min_deg and max_deg, or neither (then the range is derived)")
+        if r["min_deg"] is None:
+            ranges.append(None)
+        else:
+            if r["min_deg"] >= r["max_deg"]:
+                raise DesignError(f"joints.{j}.max_deg", "must be greater than min_deg")
+            if not r["min_deg"] <= r["nominal_deg"] <= r["max_deg"]:
+                raise DesignError(f"joints.{j}.nominal_deg", "must lie between min_deg and max_deg")
+            ranges.append((r["min_deg"], r["max_deg"]))
+    pump, val, fl, so, du, si = (p[k] for k in ("pump", "valves", "fluid", "soil", "duty", "sizing"))
+    if pump["supply_pressure_mpa"] > pump["max_pressure_mpa"]:
+        raise DesignError("pump.supply_pressure_mpa", "exceeds pump.max_pressure_mpa; lower the supply pressure or raise the pump rating")
+    if so["model"] == "critical-force" and so["critical_force_kn"] <= 0.0:
+        raise DesignError("soil.critical_force_kn", "must be > 0 with soil.model = \"critical-force\"; give the digging force in kN or use model = \"wedge\"")
+    initial = du["initial_cycle_time_s"] if du["initial_cycle_time_s"] is not None else du["cycle_time_s"]
+    design = Design(
+        name=p["design"]["name"], title=p["design"]["title"] or p["design"]["name"],
+        assumptions=p["design"]["assumptions"], gravity_m_s2=p["environment"]["gravity_m_s2"],
+        links=links,
+        joints=Joints(min_transmission_angle_rad=p["joints"]["min_transmission_angle_deg"],
+                      nominal_rad=tuple(p["joints"][j]["nominal_deg"] for j in JOINTS),
+                      explicit_ranges_rad=tuple(ranges)),
+        linkage=linkage, cylinders=Cylinders(*cyls),
+        pump=Pump(supply_pressure_pa=pump["supply_pressure_mpa"], max_pressure_pa=pump["max_pressure_mpa"],
+                  max_flow_m3_s=pump["max_flow_l_min"], max_speed_rpm=pump["max_speed_rpm"],
+                  efficiency=pump["efficiency"]),
+        valves=Valves(discharge_coefficient=val["discharge_coefficient"], port_radius_m=val["port_diameter_mm"] / 2.0,
+                      max_flow_m3_s=val["max_flow_l_min"], max_pressure_pa=val["max_pressure_mpa"],
+                      dead_band_m=val["dead_band_mm"]),
+        fluid=Fluid(bulk_modulus_pa=fl["bulk_modulus_mpa"], density_kg_m3=fl["density_kg_m3"],
+                    dynamic_viscosity_pa_s=fl["dynamic_viscosity_pa_s"], vapour_pressure_pa=fl["vapour_pressure_kpa"]),
+        engine=Engine(rated_power_w=p["engine"]["rated_power_hp"]),
+        soil=Soil(model=so["model"], critical_force_n=so["critical_force_kn"],
+                  soil_tool_friction_rad=so["soil_tool_friction_deg"], rake_angle_rad=so["rake_angle_deg"],
+                  internal_friction_rad=so["internal_friction_deg"], cutting_angle_rad=so["cutting_angle_deg"],
+                  cohesion_pa=so["cohesion_kpa"], bulk_density_kg_m3=so["bulk_density_kg_m3"],
+                  bucket_width_m=so["bucket_width_mm"], cut_depth_m=so["cut_depth_mm"],
+                  swept_volume_m3=so["swept_volume_m3"], edge_angle_rad=so["edge_angle_deg"]),
+        duty=Duty(cycle_time_s=du["cycle_time_s"], initial_cycle_time_s=initial, samples=du["samples"],
+                  profile=du["profile"]),
+        sizing=Sizing(bore_catalogue=si["bore_catalogue"], port_catalogue=si["port_catalogue"],
+                      pressure_area_rule=si["pressure_area_rule"], valve_flow_margin=si["valve_flow_margin"],
+                      buckling_safety_factor=si["buckling_safety_factor"],
+                      rod_elastic_modulus_pa=si["rod_elastic_modulus_gpa"], power_basis=si["power_basis"]),
+        source=source, sha256=digest, raw=raw,
+    )
+    _check_geometry(design)
+    return design
+
+
+def _check_geometry(design: Design) -> None:
+    """Geometry that cannot close: linkage triangles, reach, ranges (imported late: kinematics needs Design)."""
+    from . import kinematics
+
+    kinematics.validate_geometry(design)
+
+
+ValidatorT = Callable[[Design], None]
+
+
+def load_design(path: str | Path | None = None, overrides=None) -> Design:
+    """Load and validate a design file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The TOML design file; None loads the bundled reference design (the thesis machine).
+    overrides : iterable of str or (key, value), optional
+        Dotted-key overrides such as ``"cylinders.boom.bore_mm=57.15"`` applied before validation.
+
+    Returns
+    -------
+    Design
+        Frozen dataclasses in SI units.
+
+    Raises
+    ------
+    DesignError
+        With a one-line message naming the dotted key and the fix.
+    """
+    p = Path(path) if path is not None else REFERENCE_DESIGN
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise DesignError("", f"design file {p} not found; give an existing file or run 'excavator-size init {p}'") from None
+    except (IsADirectoryError, PermissionError) as exc:
+        raise DesignError("", f"cannot read design file {p}: {exc.strerror}") from None
+    try:
+        raw = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise DesignError("", f"design file {p} is not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError("", f"design file {p} is not valid TOML: {exc}") from None
+    digest = hashlib.sha256(data).hexdigest()
+    raw = apply_overrides(raw, overrides)
+    return _build(raw, str(p), digest)
+
+
+def design_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Design:
+    """Build a design from an already-parsed TOML mapping (tests, programmatic variants)."""
+    return _build(copy.deepcopy(dict(raw)), source, "")
