@@ -1,0 +1,381 @@
+"""Bucket digging force from the wedge model (thesis section 3.1.3, Eqs 3.34-3.44).
+
+Symbols (thesis names): alpha cutting angle (surface terrain slope), beta slip angle of the
+failure surface, phi soil-soil friction angle, rho rake angle of the tool relative to the soil
+surface, sigma soil-tool friction angle, d depth of the tool perpendicular to the soil
+surface, w bucket width, gamma bulk density, c cohesion, V_s swept volume, theta_b angle of the
+bucket edge in the bucket frame, phi4 = theta2 + theta3 + theta4 the absolute bucket angle.
+
+Known issues with the thesis numbers (errata, ``thesis-notes.md`` items 3-5):
+
+* With alpha = alpha_c = 73 deg, N_w(beta) has no positive minimum (N_w(38 deg) = -0.885); the
+  thesis's N_w = 0.6875 at beta = 38 deg and N_q = 0.8860 are reproduced with alpha near
+  -15.2 deg (:func:`alpha_reproducing`). Every angle is therefore an input here.
+* V_s is not given in the thesis; it is an explicit input of :func:`wedge_force`.
+* theta_b is not given in the thesis; it is an explicit input of :func:`tip_force_components`.
+
+All angles in radians, lengths in metres, forces in newtons (SI).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+__all__ = [
+    "STANDARD_GRAVITY_M_S2",
+    "DEFAULT_SLIP_BOUNDS_RAD",
+    "critical_cutting_angle",
+    "n_factors",
+    "slip_angle",
+    "alpha_reproducing",
+    "wedge_force",
+    "tip_force_components",
+    "soil_summary",
+]
+
+#: Gravitational acceleration used by default [m/s^2] (the thesis does not state its value).
+STANDARD_GRAVITY_M_S2 = 9.81
+
+#: Default search interval of the slip angle beta [rad]: (1 deg, 89 deg), inside the
+#: thesis's 0-90 deg range but away from the singularities of cot(beta) at 0 and 90 deg.
+DEFAULT_SLIP_BOUNDS_RAD = (np.deg2rad(1.0), np.deg2rad(89.0))
+
+
+def critical_cutting_angle(soil_tool_friction_rad, rake_angle_rad):
+    """Critical cutting angle alpha_c.
+
+    Implements Eq 3.38: alpha_c = (pi - sigma - asin(sin sigma sin rho)) / 2.
+    (Thesis: sigma = 20 deg, rho = 45 deg gives 73 deg; exactly 73.002 deg.)
+
+    Parameters
+    ----------
+    soil_tool_friction_rad : float or array_like
+        Soil-tool friction angle sigma [rad].
+    rake_angle_rad : float or array_like
+        Rake angle rho of the tool relative to the soil surface [rad].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Critical cutting angle alpha_c [rad].
+    """
+    sigma = np.asarray(soil_tool_friction_rad, dtype=float)
+    rho = np.asarray(rake_angle_rad, dtype=float)
+    return 0.5 * (np.pi - sigma - np.arcsin(np.sin(sigma) * np.sin(rho)))
+
+
+def n_factors(beta_rad, alpha_rad, phi_rad, rho_rad, sigma_rad):
+    """N-factors of the fundamental earthmoving equation.
+
+    Implements Eqs 3.35, 3.36 and 3.37:
+
+    N_w = (cot b - tan a)(cos a + sin a cot(b + phi)) / (2 D),
+    N_c = (1 + cot b cot(b + phi)) / D,
+    N_q = (cos a + sin a cot(b + phi)) / D,
+
+    with D = cos(rho + sigma) + sin(rho + sigma) cot(b + phi).
+
+    Parameters
+    ----------
+    beta_rad : float or array_like
+        Slip angle beta of the failure surface [rad], 0 < beta < pi/2 and
+        beta + phi < pi. Vectorised: any shape.
+    alpha_rad : float or array_like
+        Cutting angle alpha (surface terrain slope) [rad], broadcastable with ``beta_rad``.
+    phi_rad : float
+        Soil-soil friction angle phi [rad].
+    rho_rad : float
+        Rake angle rho of the tool relative to the soil surface [rad].
+    sigma_rad : float
+        Soil-tool friction angle sigma [rad].
+
+    Returns
+    -------
+    n_w, n_c, n_q : numpy.ndarray
+        The dimensionless factors N_w, N_c, N_q [-], shape of ``broadcast(beta, alpha)``.
+    """
+    beta = np.asarray(beta_rad, dtype=float)
+    alpha = np.asarray(alpha_rad, dtype=float)
+    cot_beta = 1.0 / np.tan(beta)
+    cot_beta_phi = 1.0 / np.tan(beta + phi_rad)
+    denominator = np.cos(rho_rad + sigma_rad) + np.sin(rho_rad + sigma_rad) * cot_beta_phi
+    surcharge = np.cos(alpha) + np.sin(alpha) * cot_beta_phi
+    n_w = (cot_beta - np.tan(alpha)) * surcharge / (2.0 * denominator)   # (3.35)
+    n_c = (1.0 + cot_beta * cot_beta_phi) / denominator                   # (3.36)
+    n_q = surcharge / denominator                                         # (3.37)
+    return n_w, n_c, n_q
+
+
+def slip_angle(alpha_rad, phi_rad, rho_rad, sigma_rad, bounds=DEFAULT_SLIP_BOUNDS_RAD):
+    """Most likely slip angle: the beta that minimises N_w (section 3.1.3, Eq 3.35).
+
+    A coarse vectorised scan of N_w over ``bounds`` locates the global minimum, which is
+    then refined with ``scipy.optimize.minimize_scalar(method="bounded")`` on the
+    neighbouring scan cells. The upper bound is lowered, if needed, to just below
+    beta = pi - (rho + sigma) - phi, where the common denominator of Eqs 3.35-3.37 vanishes
+    (past it the N-factors change sign). If N_w is monotone over the interval the result
+    is that bound exactly: the caller should check for that, since it means the model has
+    no interior minimum for these angles.
+
+    Parameters
+    ----------
+    alpha_rad : float
+        Cutting angle alpha [rad].
+    phi_rad : float
+        Soil-soil friction angle phi [rad].
+    rho_rad : float
+        Rake angle rho [rad].
+    sigma_rad : float
+        Soil-tool friction angle sigma [rad].
+    bounds : tuple of float, optional
+        Search interval (beta_min, beta_max) [rad], default (1 deg, 89 deg).
+
+    Returns
+    -------
+    float
+        Slip angle beta [rad] at the minimum of N_w.
+    """
+    lower, upper = float(bounds[0]), float(bounds[1])
+    if not lower < upper:
+        raise ValueError(f"bounds must be increasing (beta_min, beta_max), got {bounds!r}")
+    # The common denominator D of Eqs 3.35-3.37 vanishes at beta = pi - (rho + sigma) - phi;
+    # beyond it the N-factors change sign (unphysical). Search only where D > 0.
+    pole = np.pi - (rho_rad + sigma_rad) - phi_rad
+    upper = min(upper, pole - 1e-9)
+    if not lower < upper:
+        raise ValueError(
+            f"no admissible slip angle: the N-factor denominator vanishes at beta = "
+            f"{np.rad2deg(pole):.3f} deg, below the lower bound {np.rad2deg(lower):.3f} deg"
+        )
+    grid = np.linspace(lower, upper, 257)
+    n_w_grid = n_factors(grid, alpha_rad, phi_rad, rho_rad, sigma_rad)[0]
+    i = int(np.nanargmin(n_w_grid))
+    cell = (grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)])
+    result = minimize_scalar(
+        lambda beta: float(n_factors(beta, alpha_rad, phi_rad, rho_rad, sigma_rad)[0]),
+        bounds=cell,
+        method="bounded",
+        options={"xatol": 1e-10},
+    )
+    # The bounded method never evaluates the interval ends: if N_w decreases up to a bound,
+    # return the bound itself.
+    candidates = np.array([result.x, cell[0], cell[1]])
+    values = n_factors(candidates, alpha_rad, phi_rad, rho_rad, sigma_rad)[0]
+    return float(candidates[int(np.nanargmin(values))])
+
+
+def alpha_reproducing(
+    n_w_target,
+    beta_rad,
+    phi_rad,
+    rho_rad,
+    sigma_rad,
+    bracket=(np.deg2rad(-40.0), np.deg2rad(0.0)),
+):
+    """Cutting angle alpha for which N_w(beta) equals a target value.
+
+    Solves Eq 3.35, N_w(beta, alpha) = n_w_target, for alpha with ``scipy.optimize.brentq``.
+    Used to find which alpha reproduces the thesis's N_w = 0.6875 at beta = 38 deg (errata
+    item 3): with phi = 23, rho = 45, sigma = 20 deg it gives alpha = -15.197 deg. This only
+    imposes the value of N_w at ``beta_rad``; check with :func:`slip_angle` that ``beta_rad``
+    is also the minimiser (N_w(38 deg) = 0.6875 has a second root near alpha = +1.44 deg
+    where it is not).
+
+    Parameters
+    ----------
+    n_w_target : float
+        Target value of N_w [-].
+    beta_rad : float
+        Slip angle beta at which N_w is imposed [rad].
+    phi_rad : float
+        Soil-soil friction angle phi [rad].
+    rho_rad : float
+        Rake angle rho [rad].
+    sigma_rad : float
+        Soil-tool friction angle sigma [rad].
+    bracket : tuple of float, optional
+        Interval (alpha_low, alpha_high) [rad] over which N_w - target changes sign;
+        default (-40 deg, 0 deg).
+
+    Returns
+    -------
+    float
+        Cutting angle alpha [rad].
+
+    Raises
+    ------
+    ValueError
+        If N_w - target does not change sign over ``bracket``.
+    """
+
+    def residual(alpha):
+        return float(n_factors(beta_rad, alpha, phi_rad, rho_rad, sigma_rad)[0]) - n_w_target
+
+    low, high = float(bracket[0]), float(bracket[1])
+    r_low, r_high = residual(low), residual(high)
+    if not np.isfinite(r_low) or not np.isfinite(r_high) or r_low * r_high > 0.0:
+        raise ValueError(
+            f"N_w - {n_w_target} does not change sign over alpha in "
+            f"[{np.rad2deg(low):.3f}, {np.rad2deg(high):.3f}] deg "
+            f"(residuals {r_low:.4g}, {r_high:.4g}); choose another bracket"
+        )
+    return float(brentq(residual, low, high, xtol=1e-14, rtol=1e-14))
+
+
+def wedge_force(
+    depth_m,
+    width_m,
+    bulk_density_kg_m3,
+    cohesion_pa,
+    swept_volume_m3,
+    n_w,
+    n_c,
+    n_q,
+    gravity_m_s2=STANDARD_GRAVITY_M_S2,
+):
+    """Force F exerted by the bucket on the soil wedge (fundamental earthmoving equation).
+
+    Implements Eq 3.34: F = d^2 w gamma g N_w + c w d N_c + V_s gamma g N_q.
+
+    Parameters
+    ----------
+    depth_m : float or array_like
+        Depth d of the tool perpendicular to the soil surface [m].
+    width_m : float or array_like
+        Bucket width w [m].
+    bulk_density_kg_m3 : float or array_like
+        Bulk density gamma of the soil [kg/m^3] (the thesis multiplies it by g).
+    cohesion_pa : float or array_like
+        Soil cohesion c [Pa].
+    swept_volume_m3 : float or array_like
+        Swept volume V_s [m^3]. Not given by the thesis (errata item 4): a required input.
+    n_w, n_c, n_q : float or array_like
+        N-factors [-] (see :func:`n_factors`).
+    gravity_m_s2 : float, optional
+        Gravitational acceleration g [m/s^2], default 9.81.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Wedge force F [N].
+    """
+    depth_m = np.asarray(depth_m, dtype=float)
+    width_m = np.asarray(width_m, dtype=float)
+    unit_weight_n_m3 = np.asarray(bulk_density_kg_m3, dtype=float) * gravity_m_s2
+    return (
+        depth_m**2 * width_m * unit_weight_n_m3 * n_w
+        + cohesion_pa * width_m * depth_m * n_c
+        + swept_volume_m3 * unit_weight_n_m3 * n_q
+    )
+
+
+def tip_force_components(force_n, soil_tool_friction_rad, edge_angle_rad, bucket_angle_abs_rad):
+    """Force that the soil applies to the bucket at its tip, in the base frame.
+
+    Implements Eqs 3.39-3.44: F_T = F sin sigma (3.39), F_N = F cos sigma (3.40); in the
+    bucket frame (x4, y4) the reaction is (-F_T cos theta_b + F_N sin theta_b,
+    -F_T sin theta_b - F_N cos theta_b) (3.41); it is rotated into the base frame by the
+    absolute bucket angle phi4 = theta2 + theta3 + theta4 (3.42-3.44):
+    F_x = C f_x4 - S f_y4, F_y = S f_x4 + C f_y4, with C, S = cos, sin(phi4).
+
+    Parameters
+    ----------
+    force_n : float or array_like
+        Magnitude F of the bucket-soil force [N] (e.g. from :func:`wedge_force`, or the
+        thesis's constant critical force 4.5 kN), broadcastable with ``bucket_angle_abs_rad``.
+    soil_tool_friction_rad : float
+        Soil-tool friction angle sigma [rad].
+    edge_angle_rad : float
+        Angle theta_b of the bucket edge in the bucket frame [rad]. Not given by the thesis
+        (errata item 5): a required input.
+    bucket_angle_abs_rad : float or array_like
+        Absolute bucket angle phi4 = theta2 + theta3 + theta4 [rad], shape (N,) typically.
+
+    Returns
+    -------
+    numpy.ndarray
+        Components (F_x, F_y) [N] in the base frame, shape ``broadcast(F, phi4).shape + (2,)``,
+        i.e. (N, 2) for phi4 of shape (N,). Its magnitude is F.
+    """
+    force = np.asarray(force_n, dtype=float)
+    phi4 = np.asarray(bucket_angle_abs_rad, dtype=float)
+    tangential = force * np.sin(soil_tool_friction_rad)                     # (3.39)
+    normal = force * np.cos(soil_tool_friction_rad)                         # (3.40)
+    cos_b, sin_b = np.cos(edge_angle_rad), np.sin(edge_angle_rad)
+    f_x4 = -tangential * cos_b + normal * sin_b                             # (3.41)
+    f_y4 = -tangential * sin_b - normal * cos_b
+    cos_4, sin_4 = np.cos(phi4), np.sin(phi4)
+    f_x = cos_4 * f_x4 - sin_4 * f_y4                                       # (3.43)
+    f_y = sin_4 * f_x4 + cos_4 * f_y4                                       # (3.44)
+    return np.stack(np.broadcast_arrays(f_x, f_y), axis=-1)
+
+
+def soil_summary(
+    soil_tool_friction_rad,
+    rake_angle_rad,
+    soil_friction_rad,
+    depth_m,
+    width_m,
+    bulk_density_kg_m3,
+    cohesion_pa,
+    swept_volume_m3,
+    cutting_angle_rad=None,
+    gravity_m_s2=STANDARD_GRAVITY_M_S2,
+    slip_bounds_rad=DEFAULT_SLIP_BOUNDS_RAD,
+):
+    """Run the whole soil model of section 3.1.3 for one set of inputs (convenience).
+
+    Eq 3.38 gives alpha_c; the cutting angle used is ``cutting_angle_rad`` if given, else
+    alpha_c; beta minimises N_w (Eq 3.35) over ``slip_bounds_rad``; Eqs 3.35-3.37 give the
+    N-factors at beta and Eq 3.34 the wedge force.
+
+    Parameters
+    ----------
+    soil_tool_friction_rad : float
+        Soil-tool friction angle sigma [rad].
+    rake_angle_rad : float
+        Rake angle rho [rad].
+    soil_friction_rad : float
+        Soil-soil friction angle phi [rad].
+    depth_m : float
+        Tool depth d [m].
+    width_m : float
+        Bucket width w [m].
+    bulk_density_kg_m3 : float
+        Bulk density gamma [kg/m^3].
+    cohesion_pa : float
+        Cohesion c [Pa].
+    swept_volume_m3 : float
+        Swept volume V_s [m^3].
+    cutting_angle_rad : float, optional
+        Cutting angle alpha [rad]; default alpha_c (as the thesis states; see errata item 3:
+        the thesis's numbers correspond to alpha near -15.2 deg instead).
+    gravity_m_s2 : float, optional
+        Gravitational acceleration [m/s^2], default 9.81.
+    slip_bounds_rad : tuple of float, optional
+        Search interval of beta [rad], default (1 deg, 89 deg).
+
+    Returns
+    -------
+    dict
+        Keys ``alpha_c_rad``, ``alpha_rad`` (cutting angle used), ``beta_rad``, ``N_w``,
+        ``N_c``, ``N_q`` (floats, [-] for the factors) and ``force_N`` (wedge force [N]).
+    """
+    alpha_c = float(critical_cutting_angle(soil_tool_friction_rad, rake_angle_rad))
+    alpha = alpha_c if cutting_angle_rad is None else float(cutting_angle_rad)
+    beta = slip_angle(alpha, soil_friction_rad, rake_angle_rad, soil_tool_friction_rad,
+                      bounds=slip_bounds_rad)
+    n_w, n_c, n_q = (float(v) for v in n_factors(
+        beta, alpha, soil_friction_rad, rake_angle_rad, soil_tool_friction_rad))
+    force = float(wedge_force(depth_m, width_m, bulk_density_kg_m3, cohesion_pa,
+                              swept_volume_m3, n_w, n_c, n_q, gravity_m_s2))
+    return {
+        "alpha_c_rad": alpha_c,
+        "alpha_rad": alpha,
+        "beta_rad": beta,
+        "N_w": n_w,
+        "N_c": n_c,
+        "N_q": n_q,
+        "force_N": force,
+    }

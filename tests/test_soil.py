@@ -1,0 +1,285 @@
+"""Tests of excavator_sizing.soil (thesis section 3.1.3, Eqs 3.34-3.44; notes items 3-5)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import brentq, minimize_scalar
+
+from excavator_sizing import soil
+
+deg = np.deg2rad
+
+# Thesis inputs (section 3.1.3) for sandy loam.
+SIGMA = deg(20.0)       # soil-tool friction angle
+RHO = deg(45.0)         # rake angle
+PHI = deg(23.0)         # soil-soil friction angle
+BETA_THESIS = deg(38.0)
+N_W_THESIS, N_C_THESIS, N_Q_THESIS = 0.6875, 1.8481, 0.8860
+WIDTH_M = 0.274
+DEPTH_M = 0.21213
+COHESION_PA = 20e3
+DENSITY_KG_M3 = 1200.0
+F_THESIS_N = 4.5e3
+G = 9.81
+
+
+# --------------------------------------------------------------------------------------------
+# Eq 3.38
+# --------------------------------------------------------------------------------------------
+def test_critical_cutting_angle_eq_3_38():
+    alpha_c = soil.critical_cutting_angle(SIGMA, RHO)
+    exact_deg = np.rad2deg(alpha_c)
+    # Independent evaluation of Eq 3.38 in degrees.
+    expected = 0.5 * (180.0 - 20.0 - np.rad2deg(np.arcsin(np.sin(SIGMA) * np.sin(RHO))))
+    assert exact_deg == pytest.approx(expected, abs=1e-12)
+    assert exact_deg == pytest.approx(73.0023, abs=1e-4)
+    assert round(exact_deg) == 73                                 # thesis value
+    assert abs(exact_deg - 73.0) < 0.5
+
+
+def test_critical_cutting_angle_limits():
+    # No friction: alpha_c = 90 deg whatever the rake.
+    assert np.rad2deg(soil.critical_cutting_angle(0.0, RHO)) == pytest.approx(90.0)
+    # Vectorised.
+    values = soil.critical_cutting_angle(np.array([0.0, SIGMA]), RHO)
+    assert values.shape == (2,)
+
+
+# --------------------------------------------------------------------------------------------
+# Eqs 3.35-3.37
+# --------------------------------------------------------------------------------------------
+def test_n_c_reproduces_thesis_value():
+    alpha_c = soil.critical_cutting_angle(SIGMA, RHO)
+    _, n_c, _ = soil.n_factors(BETA_THESIS, alpha_c, PHI, RHO, SIGMA)
+    assert n_c == pytest.approx(N_C_THESIS, abs=1e-4)
+    # N_c does not depend on alpha.
+    _, n_c_other, _ = soil.n_factors(BETA_THESIS, deg(-15.0), PHI, RHO, SIGMA)
+    assert n_c_other == pytest.approx(n_c, rel=1e-15)
+
+
+def test_n_factors_independent_formula_and_vectorised():
+    beta = deg(np.linspace(5.0, 85.0, 17))
+    alpha = deg(30.0)
+    n_w, n_c, n_q = soil.n_factors(beta, alpha, PHI, RHO, SIGMA)
+    assert n_w.shape == n_c.shape == n_q.shape == beta.shape
+    # Written with cos/sin instead of cot (multiply through by sin(beta + phi)).
+    s, c = np.sin(beta + PHI), np.cos(beta + PHI)
+    den = np.cos(RHO + SIGMA) * s + np.sin(RHO + SIGMA) * c
+    np.testing.assert_allclose(
+        n_w, (np.cos(beta) / np.sin(beta) - np.tan(alpha)) * (np.cos(alpha) * s + np.sin(alpha) * c)
+        / (2 * den), rtol=1e-12)
+    np.testing.assert_allclose(n_c, (s + np.cos(beta) / np.sin(beta) * c) / den, rtol=1e-12)
+    np.testing.assert_allclose(n_q, (np.cos(alpha) * s + np.sin(alpha) * c) / den, rtol=1e-12)
+
+
+def test_thesis_alpha_c_does_not_reproduce_n_w_and_n_q():
+    """Errata item 3: with the stated alpha = alpha_c = 73 deg the thesis N-factors fail.
+
+    At beta = 38 deg, N_w = -0.885 (not 0.6875) and N_q = 0.889 (not 0.8860); and N_w(beta)
+    has no positive minimum: its minimum over (1, 89) deg is negative (about -1.04, near
+    beta = 57 deg). A negative N_w would mean that the weight of the wedge helps the bucket
+    cut, which is unphysical. The thesis's Fig 3.9 curve cannot come from alpha = 73 deg.
+    """
+    alpha_c = soil.critical_cutting_angle(SIGMA, RHO)
+    n_w, _, n_q = soil.n_factors(BETA_THESIS, alpha_c, PHI, RHO, SIGMA)
+    assert n_w == pytest.approx(-0.885, abs=1e-3)
+    assert n_q == pytest.approx(0.889, abs=1e-3)
+    # Also with alpha = 73 deg exactly (the thesis's rounded value).
+    n_w73, _, n_q73 = soil.n_factors(BETA_THESIS, deg(73.0), PHI, RHO, SIGMA)
+    assert n_w73 == pytest.approx(-0.885, abs=1e-3)
+    assert n_q73 == pytest.approx(0.889, abs=1e-3)
+
+    beta_min = soil.slip_angle(alpha_c, PHI, RHO, SIGMA)
+    n_w_min = soil.n_factors(beta_min, alpha_c, PHI, RHO, SIGMA)[0]
+    grid = deg(np.linspace(1.0, 89.0, 8801))
+    assert np.all(soil.n_factors(grid, alpha_c, PHI, RHO, SIGMA)[0] >= n_w_min - 1e-12)
+    assert n_w_min < 0.0
+    assert np.rad2deg(beta_min) == pytest.approx(57.15, abs=0.05)
+    assert n_w_min == pytest.approx(-1.0376, abs=1e-4)
+
+
+def _min_n_w_over_beta(alpha):
+    result = minimize_scalar(
+        lambda beta: float(soil.n_factors(beta, alpha, PHI, RHO, SIGMA)[0]),
+        bounds=(deg(1.0), deg(89.0)), method="bounded", options={"xatol": 1e-12},
+    )
+    return result.x, result.fun
+
+
+def test_find_alpha_that_reproduces_thesis_n_w_minimum():
+    """Errata item 3: find the alpha whose N_w(beta) curve has its minimum 0.6875 at 38 deg.
+
+    The minimum of N_w over beta, as a function of alpha, peaks at about 0.69 near
+    alpha = -14 deg, so min N_w = 0.6875 has two roots; the one whose minimiser is beta = 38
+    deg lies near -15.2 deg. Solved here independently of soil.alpha_reproducing (which
+    imposes N_w(38 deg) = 0.6875 at fixed beta).
+    """
+    alpha = brentq(lambda a: _min_n_w_over_beta(a)[1] - N_W_THESIS, deg(-20.0), deg(-14.0),
+                   xtol=1e-13)
+    beta_min, n_w_min = _min_n_w_over_beta(alpha)
+    assert np.rad2deg(alpha) == pytest.approx(-15.2, abs=0.05)
+    assert n_w_min == pytest.approx(N_W_THESIS, abs=1e-9)
+    assert np.rad2deg(beta_min) == pytest.approx(38.0, abs=0.25)      # the minimum is at 38 deg
+    n_w, n_c, n_q = soil.n_factors(BETA_THESIS, alpha, PHI, RHO, SIGMA)
+    assert n_w == pytest.approx(N_W_THESIS, abs=1e-5)
+    assert n_c == pytest.approx(N_C_THESIS, abs=1e-4)
+    assert n_q == pytest.approx(N_Q_THESIS, abs=1e-3)
+
+    # The library's solver (N_w = 0.6875 imposed at beta = 38 deg) agrees.
+    alpha_lib = soil.alpha_reproducing(N_W_THESIS, BETA_THESIS, PHI, RHO, SIGMA)
+    assert np.rad2deg(alpha_lib) == pytest.approx(np.rad2deg(alpha), abs=0.01)
+    assert np.rad2deg(soil.slip_angle(alpha_lib, PHI, RHO, SIGMA)) == pytest.approx(38.0, abs=0.25)
+    n_w_lib, _, n_q_lib = soil.n_factors(BETA_THESIS, alpha_lib, PHI, RHO, SIGMA)
+    assert n_w_lib == pytest.approx(N_W_THESIS, abs=1e-12)
+    assert n_q_lib == pytest.approx(N_Q_THESIS, abs=1e-3)
+
+
+def test_alpha_reproducing_bad_bracket_raises():
+    with pytest.raises(ValueError, match="bracket"):
+        soil.alpha_reproducing(N_W_THESIS, BETA_THESIS, PHI, RHO, SIGMA,
+                               bracket=(deg(-40.0), deg(-30.0)))
+
+
+# --------------------------------------------------------------------------------------------
+# slip_angle
+# --------------------------------------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(alpha_deg=st.floats(-20.0, 20.0), phi_deg=st.floats(15.0, 40.0))
+def test_slip_angle_is_the_grid_minimum(alpha_deg, phi_deg):
+    alpha, phi = deg(alpha_deg), deg(phi_deg)
+    """The returned beta is the global minimiser of N_w over the admissible interval.
+
+    Admissible: 1 deg <= beta <= 89 deg and below the pole of Eqs 3.35-3.37 at
+    beta = 180 deg - (rho + sigma) - phi (= 75 deg for phi = 40 deg), past which the
+    N-factors change sign.
+    """
+    alpha, phi = deg(alpha_deg), deg(phi_deg)
+    beta = soil.slip_angle(alpha, phi, RHO, SIGMA)
+    upper = min(deg(89.0), np.pi - RHO - SIGMA - phi - 1e-6)
+    grid = np.linspace(deg(1.0), upper, 4401)
+    n_w_grid = soil.n_factors(grid, alpha, phi, RHO, SIGMA)[0]
+    n_w_beta = soil.n_factors(beta, alpha, phi, RHO, SIGMA)[0]
+    assert deg(1.0) - 1e-9 <= beta <= upper + 1e-6
+    assert n_w_beta <= n_w_grid.min() + 1e-10
+
+
+def test_slip_angle_stays_below_the_pole():
+    # alpha = 2 deg, phi = 27 deg: D = 0 at beta = 88 deg, inside the default bounds. N_w
+    # decreases all the way to the pole, so the search must stop just below it (where N_c
+    # and N_q blow up: the caller must check such degenerate inputs), not jump past it.
+    beta = soil.slip_angle(deg(2.0), deg(27.0), RHO, SIGMA)
+    assert deg(88.0) - 1e-6 < beta < deg(88.0)
+    _, n_c, n_q = soil.n_factors(beta, deg(2.0), deg(27.0), RHO, SIGMA)
+    assert n_c > 0 and n_q > 0
+
+
+def test_slip_angle_rejects_reversed_bounds():
+    with pytest.raises(ValueError, match="bounds"):
+        soil.slip_angle(0.0, PHI, RHO, SIGMA, bounds=(deg(60.0), deg(10.0)))
+
+
+# --------------------------------------------------------------------------------------------
+# Eq 3.34
+# --------------------------------------------------------------------------------------------
+def test_wedge_force_first_two_terms_about_2_25_kn():
+    """Errata item 4: without the swept-volume term the thesis inputs give about 2.25 kN."""
+    force = soil.wedge_force(DEPTH_M, WIDTH_M, DENSITY_KG_M3, COHESION_PA, 0.0,
+                             N_W_THESIS, N_C_THESIS, N_Q_THESIS, gravity_m_s2=G)
+    by_hand = (DEPTH_M**2 * WIDTH_M * DENSITY_KG_M3 * G * N_W_THESIS
+               + COHESION_PA * WIDTH_M * DEPTH_M * N_C_THESIS)
+    assert force == pytest.approx(by_hand, rel=1e-14)
+    assert force == pytest.approx(2.25e3, rel=0.01)
+
+
+def test_swept_volume_needed_for_4_5_kn_is_about_0_22_m3():
+    """Errata item 4: F = 4.5 kN needs V_s of about 0.22 m3 (implausible for a 274 mm bucket).
+
+    F is affine in V_s, so V_s = (F_target - F(0)) / (F(1) - F(0)).
+    """
+    def force(volume_m3):
+        return soil.wedge_force(DEPTH_M, WIDTH_M, DENSITY_KG_M3, COHESION_PA, volume_m3,
+                                N_W_THESIS, N_C_THESIS, N_Q_THESIS, gravity_m_s2=G)
+
+    volume_m3 = (F_THESIS_N - force(0.0)) / (force(1.0) - force(0.0))
+    assert volume_m3 == pytest.approx(0.22, rel=0.05)
+    assert force(volume_m3) == pytest.approx(F_THESIS_N, rel=1e-12)
+    assert force(1.0) - force(0.0) == pytest.approx(DENSITY_KG_M3 * G * N_Q_THESIS, rel=1e-12)
+
+
+def test_wedge_force_vectorised():
+    depth = np.array([0.1, 0.2, 0.3])
+    force = soil.wedge_force(depth, WIDTH_M, DENSITY_KG_M3, COHESION_PA, 0.01, 0.7, 1.8, 0.9)
+    assert force.shape == (3,)
+    assert np.all(np.diff(force) > 0)
+
+
+# --------------------------------------------------------------------------------------------
+# Eqs 3.39-3.44
+# --------------------------------------------------------------------------------------------
+def _rotation(angle):
+    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+@pytest.mark.parametrize("edge_deg", [0.0, 25.0, -40.0, 90.0])
+def test_tip_force_magnitude_direction_and_components(edge_deg):
+    edge = deg(edge_deg)
+    phi4 = deg(np.linspace(-270.0, 90.0, 37))
+    components = soil.tip_force_components(F_THESIS_N, SIGMA, edge, phi4)
+    assert components.shape == (37, 2)
+    # Magnitude equals F.
+    np.testing.assert_allclose(np.linalg.norm(components, axis=1), F_THESIS_N, rtol=1e-14)
+
+    f_t, f_n = F_THESIS_N * np.sin(SIGMA), F_THESIS_N * np.cos(SIGMA)     # (3.39), (3.40)
+    tangent_4 = np.array([-np.cos(edge), -np.sin(edge)])                # direction of F_T in (3.41)
+    normal_4 = np.array([np.sin(edge), -np.cos(edge)])                  # direction of F_N in (3.41)
+    for angle, force in zip(phi4, components):
+        rotation = _rotation(angle)
+        expected = rotation @ (f_t * tangent_4 + f_n * normal_4)
+        np.testing.assert_allclose(force, expected, rtol=0, atol=1e-9)
+        # Back in the bucket frame: the force is fixed there, i.e. it rotates with phi4.
+        np.testing.assert_allclose(rotation.T @ force, components[0] @ _rotation(phi4[0]),
+                                   rtol=0, atol=1e-9)
+        # Tangential and normal components (projections onto the rotated edge directions).
+        assert force @ (rotation @ tangent_4) == pytest.approx(f_t, rel=1e-12)
+        assert force @ (rotation @ normal_4) == pytest.approx(f_n, rel=1e-12)
+    # Independent of the rotation: the tangential component is F sin(sigma).
+    assert f_t == pytest.approx(F_THESIS_N * np.sin(deg(20.0)))
+
+
+def test_tip_force_matches_eqs_3_43_3_44_written_out():
+    edge, phi4 = deg(30.0), deg(np.array([-120.0, -60.0, 10.0]))
+    f_t, f_n = F_THESIS_N * np.sin(SIGMA), F_THESIS_N * np.cos(SIGMA)
+    c234, s234 = np.cos(phi4), np.sin(phi4)
+    f_x = -(f_t * np.cos(edge) - f_n * np.sin(edge)) * c234 + (f_t * np.sin(edge) + f_n * np.cos(edge)) * s234
+    f_y = -(f_t * np.cos(edge) - f_n * np.sin(edge)) * s234 - (f_t * np.sin(edge) + f_n * np.cos(edge)) * c234
+    np.testing.assert_allclose(soil.tip_force_components(F_THESIS_N, SIGMA, edge, phi4),
+                               np.stack([f_x, f_y], axis=1), rtol=1e-13, atol=1e-9)
+
+
+def test_tip_force_scalar_angle_and_broadcast_force():
+    assert soil.tip_force_components(1.0, SIGMA, 0.0, 0.3).shape == (2,)
+    forces = soil.tip_force_components(np.array([1.0, 2.0]), SIGMA, 0.0, np.array([0.1, 0.1]))
+    np.testing.assert_allclose(forces[1], 2 * forces[0], rtol=1e-15)
+
+
+# --------------------------------------------------------------------------------------------
+# soil_summary
+# --------------------------------------------------------------------------------------------
+def test_soil_summary_keys_and_consistency():
+    alpha = soil.alpha_reproducing(N_W_THESIS, BETA_THESIS, PHI, RHO, SIGMA)
+    summary = soil.soil_summary(SIGMA, RHO, PHI, DEPTH_M, WIDTH_M, DENSITY_KG_M3, COHESION_PA,
+                                0.0, cutting_angle_rad=alpha, gravity_m_s2=G)
+    assert set(summary) == {"alpha_c_rad", "alpha_rad", "beta_rad", "N_w", "N_c", "N_q",
+                            "force_N"}
+    assert summary["alpha_c_rad"] == pytest.approx(soil.critical_cutting_angle(SIGMA, RHO))
+    assert summary["alpha_rad"] == alpha
+    assert np.rad2deg(summary["beta_rad"]) == pytest.approx(38.0, abs=0.25)
+    assert summary["N_w"] == pytest.approx(N_W_THESIS, abs=1e-5)
+    assert summary["force_N"] == pytest.approx(
+        soil.wedge_force(DEPTH_M, WIDTH_M, DENSITY_KG_M3, COHESION_PA, 0.0, summary["N_w"],
+                         summary["N_c"], summary["N_q"], gravity_m_s2=G), rel=1e-14)
+    # Default cutting angle is alpha_c.
+    default = soil.soil_summary(SIGMA, RHO, PHI, DEPTH_M, WIDTH_M, DENSITY_KG_M3, COHESION_PA, 0.0)
+    assert default["alpha_rad"] == default["alpha_c_rad"]
+    assert default["N_w"] < 0.0
