@@ -9,6 +9,7 @@ from hypothesis.extra.numpy import arrays
 from excavator_sizing import trajectory as tr
 
 EPS = np.finfo(float).eps
+TINY = 1e-290  # absolute floor below which round-off bounds underflow [rad/s, rad/s^2]
 
 # A representative move of boom, arm, bucket [rad] (arbitrary, includes a negative move).
 START = np.deg2rad([-20.0, -130.0, -90.0])
@@ -86,6 +87,8 @@ def _check_quintic_finite_differences(start, end, cycle_s):
     truncation error is at most 10 |d| h^2 / T^3 for qd and 60 |d| h^2 / T^4 for qdd.
     Round-off: each evaluation is accurate to a few ulps of the largest term, so the
     difference quotient carries at most ~ 8 eps * scale / h; we allow 64 eps * scale / h.
+    An absolute floor TINY covers moves so small (|d| < ~1e-290 rad) that the bounds
+    themselves underflow into subnormal numbers.
     """
     distance = np.abs(end - start)
     step_s = 1e-4 * cycle_s
@@ -93,12 +96,14 @@ def _check_quintic_finite_differences(start, end, cycle_s):
     _, qd, qdd = tr.quintic(start, end, cycle_s, time_s)
 
     q_scale = np.maximum(np.abs(start), np.abs(end)) + distance
-    tolerance_qd = 10.0 * distance * step_s**2 / cycle_s**3 + 64 * EPS * q_scale / step_s
+    tolerance_qd = (10.0 * distance * step_s**2 / cycle_s**3 + 64 * EPS * q_scale / step_s
+                    + TINY)
     fd_qd = _central_difference(tr.quintic, start, end, cycle_s, time_s, step_s, 0)
     assert np.all(np.abs(fd_qd - qd) <= tolerance_qd)
 
     qd_scale = 30.0 * distance / cycle_s
-    tolerance_qdd = 60.0 * distance * step_s**2 / cycle_s**4 + 64 * EPS * qd_scale / step_s
+    tolerance_qdd = (60.0 * distance * step_s**2 / cycle_s**4 + 64 * EPS * qd_scale / step_s
+                     + TINY)
     fd_qdd = _central_difference(tr.quintic, start, end, cycle_s, time_s, step_s, 1)
     assert np.all(np.abs(fd_qdd - qdd) <= tolerance_qdd)
 
@@ -280,7 +285,8 @@ def test_zero_motion_joint():
 # --------------------------------------------------------------------------------------------
 # The same vector checks on random moves
 # --------------------------------------------------------------------------------------------
-angles = arrays(np.float64, 3, elements=st.floats(-np.pi, np.pi, allow_nan=False))
+angles = arrays(np.float64, 3,
+                elements=st.floats(-np.pi, np.pi, allow_nan=False, allow_subnormal=False))
 cycle_times = st.floats(0.5, 30.0, allow_nan=False)
 
 
