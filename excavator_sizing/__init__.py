@@ -23,7 +23,22 @@ from .kinematics import (  # noqa: E402
     link_points,
 )
 
+from .sizing import (  # noqa: E402
+    MOTION_CASES,
+    SizingError,
+    case_endpoints,
+    case_timeseries,
+    check_design,
+    size_design,
+    thesis_comparison,
+)
+from .soil import design_tip_force as tip_force_components  # noqa: E402
+from .soil import soil_factors  # noqa: E402
+from .trajectory import plan_trajectory  # noqa: E402
+
 __all__ = [
+    "MOTION_CASES", "SizingError", "case_endpoints", "case_timeseries", "check_design", "size_design",
+    "thesis_comparison", "tip_force_components", "soil_factors", "plan_trajectory",
     "Design", "DesignError", "load_design", "joint_ranges", "cylinder_lengths", "cylinder_jacobians",
     "joint_angles_from_lengths", "link_points", "inverse_dynamics", "joint_torques", "mass_matrix",
     "bias_torques", "tip_position", "tip_jacobian",

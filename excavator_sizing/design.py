@@ -187,6 +187,7 @@ class Duty:
     initial_cycle_time_s: float
     samples: int
     profile: str
+    digging_cases: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -342,6 +343,7 @@ SCHEMA: dict[str, Any] = {
         "initial_cycle_time_s": F(gt=0.0, le=3600.0, default=None, hint="a time in seconds"),
         "samples": F(kind="int", ge=11, le=1_000_000, default=1001, hint="a whole number from 11 to 1000000"),
         "profile": F(kind="str", choices=("quintic", "cubic", "trapezoidal"), default="quintic"),
+        "digging_cases": F(kind="cases", default=("EEE",)),
     },
     "sizing": {
         "bore_catalogue": F(kind="str", choices=("imperial", "iso3320"), default="imperial"),
@@ -451,6 +453,10 @@ def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
             if not isinstance(v, list) or not all(isinstance(s, str) for s in v):
                 raise DesignError(key, "expected a list of texts")
             out[k] = tuple(v)
+        elif sub.kind == "cases":
+            if (not isinstance(v, list) or not v or not all(isinstance(c, str) and len(c) == 3 and set(c.upper()) <= {"E", "R"} for c in v)):
+                raise DesignError(key, "expected a list of motion cases such as [\"EEE\", \"ERR\"] (E or R for boom, arm, bucket)")
+            out[k] = tuple(c.upper() for c in v)
         elif sub.kind == "pin":
             out[k] = _pin(v, key)
         elif sub.kind == "point":
@@ -588,7 +594,7 @@ def _build(raw: dict, source: str, digest: str) -> Design:
                   bucket_width_m=so["bucket_width_mm"], cut_depth_m=so["cut_depth_mm"],
                   swept_volume_m3=so["swept_volume_m3"], edge_angle_rad=so["edge_angle_deg"]),
         duty=Duty(cycle_time_s=du["cycle_time_s"], initial_cycle_time_s=initial, samples=du["samples"],
-                  profile=du["profile"]),
+                  profile=du["profile"], digging_cases=du["digging_cases"]),
         sizing=Sizing(bore_catalogue=si["bore_catalogue"], port_catalogue=si["port_catalogue"],
                       pressure_area_rule=si["pressure_area_rule"], valve_flow_margin=si["valve_flow_margin"],
                       buckling_safety_factor=si["buckling_safety_factor"],

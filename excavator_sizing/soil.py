@@ -379,3 +379,35 @@ def soil_summary(
         "N_q": n_q,
         "force_N": force,
     }
+
+
+def soil_factors(design):
+    """The soil model of section 3.1.3 for a design (Eqs 3.34-3.38).
+
+    Returns a dict with ``alpha_c_rad`` (Eq 3.38), ``alpha_rad`` (the cutting angle used:
+    ``soil.cutting_angle_deg`` or alpha_c), ``beta_rad`` (minimiser of N_w, bounded scalar
+    minimisation), ``N_w``, ``N_c``, ``N_q`` at that beta, ``wedge_force_N`` (Eq 3.34 with the
+    design's swept volume), ``force_N`` (the digging force the design uses: the critical force
+    for ``model = "critical-force"``, the wedge force for ``model = "wedge"``) and
+    ``alpha_reproducing_thesis_rad`` (the cutting angle that gives the thesis's N_w = 0.6875 at
+    beta = 38 deg; notes item 3).
+    """
+    s = design.soil
+    out = soil_summary(s.soil_tool_friction_rad, s.rake_angle_rad, s.internal_friction_rad, s.cut_depth_m,
+                       s.bucket_width_m, s.bulk_density_kg_m3, s.cohesion_pa, s.swept_volume_m3,
+                       cutting_angle_rad=s.cutting_angle_rad, gravity_m_s2=design.gravity_m_s2)
+    out["wedge_force_N"] = out["force_N"]
+    out["force_N"] = s.critical_force_n if s.model == "critical-force" else out["wedge_force_N"]
+    try:
+        out["alpha_reproducing_thesis_rad"] = alpha_reproducing(0.6875, np.deg2rad(38.0), s.internal_friction_rad,
+                                                                s.rake_angle_rad, s.soil_tool_friction_rad)
+    except ValueError:
+        out["alpha_reproducing_thesis_rad"] = float("nan")
+    return out
+
+
+def design_tip_force(design, q):
+    """Force [N], (N, 2), that the soil applies to the bucket tip at poses ``q`` (N, 3) (Eqs 3.39-3.44)."""
+    q = np.atleast_2d(np.asarray(q, float))
+    force = soil_factors(design)["force_N"]
+    return tip_force_components(force, design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad, q.sum(axis=1))

@@ -374,3 +374,27 @@ def peak_rates(start, end, cycle_time_s, profile="quintic", blend_time_s=None):
     if profile == "quintic":
         return 15.0 / 8.0 * distance / cycle_time_s, 10.0 / np.sqrt(3.0) * distance / cycle_time_s**2
     return 1.5 * distance / cycle_time_s, 6.0 * distance / cycle_time_s**2
+
+
+def plan_trajectory(design, start, end, cycle_time_s=None, n=None, profile=None):
+    """Joint trajectory for a design: defaults from its ``[duty]`` table (Eqs 6.13-6.15).
+
+    Parameters
+    ----------
+    design : Design
+    start, end : array (3,)
+        Joint angles at t = 0 and t = T [rad].
+    cycle_time_s : float, optional
+        T [s]; default ``design.duty.cycle_time_s``.
+    n : int, optional
+        Samples; default ``design.duty.samples``.
+    profile : str, optional
+        "quintic", "cubic" or "trapezoidal"; default ``design.duty.profile``.
+
+    Returns
+    -------
+    time_s (N,), q, qd, qdd (N, 3)
+    """
+    return plan(start, end, design.duty.cycle_time_s if cycle_time_s is None else cycle_time_s,
+                n=design.duty.samples if n is None else n,
+                profile=design.duty.profile if profile is None else profile)
