@@ -551,7 +551,9 @@ def viscous_friction_force_n(velocity_m_s, bore_m, piston_length_m, radial_clear
     ndarray
         Friction force [N], with the sign of the velocity.
     """
-    coefficient = viscous_friction_coefficient_n_s_m(bore_m, piston_length_m, radial_clearance_m, dynamic_viscosity_pa_s)
+    coefficient = viscous_friction_coefficient_n_s_m(
+        bore_m, piston_length_m, radial_clearance_m, dynamic_viscosity_pa_s
+    )
     return coefficient * np.asarray(velocity_m_s, dtype=float)
 
 

@@ -114,7 +114,7 @@ def test_four_way_valve_both_directions():
     area = hy.orifice_area_m2(y, R_PORT)
     gain = CD * area * math.sqrt(2.0 / RHO)
     qa, qb = hy.four_way_valve_flows_m3_s(y, ps, pa, pb, pt, R_PORT, CD, RHO)
-    assert qa == pytest.approx(gain * math.sqrt(ps - pa), rel=1e-7)  # Eq 4.8; regularisation error (dp_t/dp)^2/4 <= 3e-8
+    assert qa == pytest.approx(gain * math.sqrt(ps - pa), rel=1e-7)  # Eq 4.8; regularisation (dp_t/dp)^2/4 <= 3e-8
     assert qb == pytest.approx(gain * math.sqrt(pb - pt), rel=1e-7)  # Eq 4.9
     qa, qb = hy.four_way_valve_flows_m3_s(-y, ps, pa, pb, pt, R_PORT, CD, RHO)
     assert qa == pytest.approx(-gain * math.sqrt(pa - pt), rel=1e-7)  # A -> tank
