@@ -223,6 +223,8 @@ class Design:
     source: str = ""
     sha256: str = ""
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    #: joint ranges [rad], (3, 2) as nested tuples, computed once at load time (kinematics.joint_ranges)
+    ranges_rad: tuple = field(default=(), repr=False, compare=False)
 
 
 # ----------------------------------------------------------------------------- schema
@@ -494,6 +496,8 @@ def apply_overrides(raw: dict, overrides) -> dict:
             sub = schema.get(p) if isinstance(schema, dict) else None
             if isinstance(sub, tuple):
                 sub = sub[1]
+            if isinstance(sub, F) and sub.kind in ("pin", "point"):
+                sub = {"x_mm": F(), "y_mm": F(), **({"body": F(kind="str")} if sub.kind == "pin" else {})}
             if not isinstance(sub, dict):
                 raise DesignError(".".join(path), "unknown table" + _suggest(p, schema if isinstance(schema, dict) else {}))
             schema = sub
@@ -501,8 +505,8 @@ def apply_overrides(raw: dict, overrides) -> dict:
             if not isinstance(node, dict):
                 raise DesignError(".".join(path), "is not a table")
         last = parts[-1]
-        if isinstance(schema, dict) and last not in schema and not (isinstance(node, dict) and last in ("x_mm", "y_mm", "body")):
-            raise DesignError(key, "unknown key" + _suggest(last, schema))
+        if not isinstance(schema, dict) or last not in schema:
+            raise DesignError(key, "unknown key" + _suggest(last, schema if isinstance(schema, dict) else {}))
         node[last] = value
     return out
 
@@ -534,7 +538,9 @@ def _build(raw: dict, source: str, digest: str) -> Design:
         ok = bodies == set(allowed) or (j == "bucket" and bodies == {"arm", "linkage"})
         if not ok:
             extra = " or arm and linkage" if j == "bucket" else ""
-            raise DesignError(f"{key}.rod_pin.body", f"the {j} cylinder must join {allowed[0]} and {allowed[1]}{extra}; got {sorted(bodies)}")
+            valid = set(allowed) | ({"linkage"} if j == "bucket" else set())
+            wrong = "barrel_pin" if c["barrel_pin"].body not in valid else "rod_pin"
+            raise DesignError(f"{key}.{wrong}.body", f"the {j} cylinder must join {allowed[0]} and {allowed[1]}{extra}; got {sorted(bodies)}")
         cyls.append(Cylinder(
             name=j, bore_m=c["bore_mm"], rod_m=c["rod_mm"], barrel_length_m=c["barrel_length_mm"],
             rod_length_m=c["rod_length_mm"], stroke_m=c["stroke_mm"], piston_length_m=c["piston_length_mm"],
@@ -601,15 +607,21 @@ def _build(raw: dict, source: str, digest: str) -> Design:
                       rod_elastic_modulus_pa=si["rod_elastic_modulus_gpa"], power_basis=si["power_basis"]),
         source=source, sha256=digest, raw=raw,
     )
-    _check_geometry(design)
-    return design
+    return _check_geometry(design)
 
 
-def _check_geometry(design: Design) -> None:
-    """Geometry that cannot close: linkage triangles, reach, ranges (imported late: kinematics needs Design)."""
+def _check_geometry(design: Design) -> Design:
+    """Geometry that cannot close: linkage triangles, reach, ranges (imported late: kinematics needs Design).
+
+    Returns the design with its joint ranges computed once and stored.
+    """
+    import dataclasses
+
     from . import kinematics
 
     kinematics.validate_geometry(design)
+    ranges = kinematics.joint_ranges(design)
+    return dataclasses.replace(design, ranges_rad=tuple(tuple(float(v) for v in row) for row in ranges))
 
 
 ValidatorT = Callable[[Design], None]

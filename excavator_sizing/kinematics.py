@@ -231,7 +231,10 @@ def joint_ranges(design: Design) -> np.ndarray:
 
     Explicit ranges from the design file are used as given (they were validated at load time);
     otherwise the range is derived around the joint's nominal pose by :func:`derived_range`.
+    A loaded design carries the result (computed once by the loader).
     """
+    if design.ranges_rad:
+        return np.array(design.ranges_rad)
     out = np.empty((3, 2))
     for i, j in enumerate(JOINTS):
         explicit = design.joints.explicit_ranges_rad[i]
@@ -376,11 +379,14 @@ def validate_geometry(design: Design) -> None:
         if j == "bucket" and lk is not None and np.any(fourbar_joint(design, grid)[3] < 0):
             raise DesignError(f"joints.{j}.max_deg", "the bucket four-bar cannot close over this range; narrow the range or fix [linkage]")
         tol = 1e-9
+        bad = (length < cyl.closed_length_m - tol) | (length > cyl.extended_length_m + tol)
+        bad |= sin_mu < np.sin(design.joints.min_transmission_angle_rad)
+        end = "min_deg" if bad[0] and not bad[-1] else "max_deg"
         if length.min() < cyl.closed_length_m - tol or length.max() > cyl.extended_length_m + tol:
-            raise DesignError(f"joints.{j}.max_deg",
+            raise DesignError(f"joints.{j}.{end}",
                               f"over this range the {j} cylinder would need {length.min()*1e3:.1f}-{length.max()*1e3:.1f} mm "
                               f"pin to pin but it spans {cyl.closed_length_m*1e3:.1f}-{cyl.extended_length_m*1e3:.1f} mm; "
                               "narrow the range or change the stroke")
         if np.any(np.sign(jac) != np.sign(jac[0])) or sin_mu.min() < np.sin(design.joints.min_transmission_angle_rad):
-            raise DesignError(f"joints.{j}.max_deg",
+            raise DesignError(f"joints.{j}.{end}",
                               "this range reaches a linkage dead point (transmission angle below joints.min_transmission_angle_deg); narrow the range")

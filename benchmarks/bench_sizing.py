@@ -1,0 +1,48 @@
+"""Wall time of a full ``size_design`` on the reference design and its growth with the samples.
+
+Run:  python benchmarks/bench_sizing.py      (target: under 0.5 s at the design's 1001 samples)
+The baseline in the same process is one bare ``joint_torques`` call over all 16 case-load
+trajectories, the irreducible physics the pipeline is built on.
+"""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+
+import numpy as np
+
+import excavator_sizing as es
+from excavator_sizing import sizing
+
+
+def best_of(fn, repeats=5):
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main():
+    print(f"{'samples':>8} {'size_design [s]':>16} {'check_design [s]':>17} {'torques only [s]':>17} {'peak mem [MB]':>14}")
+    for n in (201, 1001, 5001, 20001):
+        design = es.load_design(overrides=[f"duty.samples={n}"])
+        sizing.size_design(design)  # warm caches (catalogue files)
+        t_size = best_of(lambda: sizing.size_design(design))
+        t_check = best_of(lambda: sizing.check_design(design))
+        qs = [sizing.case_motion(design, c, "free") for c in sizing.MOTION_CASES]
+        q = np.concatenate([m.q for m in qs] * 2)
+        qd = np.concatenate([m.qd for m in qs] * 2)
+        qdd = np.concatenate([m.qdd for m in qs] * 2)
+        t_tau = best_of(lambda: es.joint_torques(design, q, qd, qdd))
+        tracemalloc.start()
+        sizing.size_design(design)
+        peak = tracemalloc.get_traced_memory()[1] / 1e6
+        tracemalloc.stop()
+        print(f"{n:>8} {t_size:>16.3f} {t_check:>17.3f} {t_tau:>17.4f} {peak:>14.1f}")
+
+
+if __name__ == "__main__":
+    main()
