@@ -293,7 +293,7 @@ SCHEMA: dict[str, Any] = {
     "environment": {"gravity_m_s2": F(gt=0.0, default=9.81, hint="gravity in m/s2, e.g. 9.81")},
     "links": {j: LINK for j in JOINTS},
     "joints": {
-        "min_transmission_angle_deg": F(scale=DEG, gt=0.0, lt=90.0, default=15.0,
+        "min_transmission_angle_deg": F(scale=DEG, gt=0.0, lt=90.0, default=30.0,
                                         hint="an angle between 0 and 90 degrees"),
         **{j: JOINT_RANGE for j in JOINTS},
     },
@@ -498,12 +498,14 @@ def apply_overrides(raw: dict, overrides) -> dict:
                 sub = sub[1]
             if isinstance(sub, F) and sub.kind in ("pin", "point"):
                 sub = {"x_mm": F(), "y_mm": F(), **({"body": F(kind="str")} if sub.kind == "pin" else {})}
+            if isinstance(sub, F):
+                raise DesignError(".".join(path), "is a value, not a table; set it directly, e.g. --set " + ".".join(path) + "=VALUE")
             if not isinstance(sub, dict):
                 raise DesignError(".".join(path), "unknown table" + _suggest(p, schema if isinstance(schema, dict) else {}))
             schema = sub
             node = node.setdefault(p, {})
             if not isinstance(node, dict):
-                raise DesignError(".".join(path), "is not a table")
+                raise DesignError(".".join(path), "is a value in the design file, not a table; fix the file or set the key itself")
         last = parts[-1]
         if not isinstance(schema, dict) or last not in schema:
             raise DesignError(key, "unknown key" + _suggest(last, schema if isinstance(schema, dict) else {}))

@@ -657,10 +657,8 @@ def test_override_pin_body_and_bad_pin_subkeys():
     check(raises(overrides=['linkage.arm_pin.body="arm"']), "linkage.arm_pin.body", "unknown key", "x_mm, y_mm")
 
 
-@pytest.mark.xfail(strict=True, reason="BUG design.apply_overrides: a sub-key of a plain value "
-                                       "(pump.max_flow_l_min.x=1) is answered 'unknown table; did you mean "
-                                       "'max_flow_l_min'?', suggesting the very key that was typed")
 def test_override_subkey_of_a_plain_value():
     err = raises(overrides=["pump.max_flow_l_min.x=1"])
     assert err.key in ("pump.max_flow_l_min", "pump.max_flow_l_min.x")
     assert "did you mean 'max_flow_l_min'" not in str(err), "the suggestion must not be the key itself"
+    assert "not a table" in str(err)
