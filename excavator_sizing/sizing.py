@@ -742,9 +742,11 @@ def thesis_comparison(design: Design, result: SizingResult, response_time_s: flo
     ]
     for i, j in enumerate(JOINTS):
         c = result.cylinders[i]
+        why = ("the exact four-bar's velocity ratio falls near the ends of the bucket's range, where the thesis's "
+               "constant linkage angles keep it high; assumed range and edge angle" if j == "bucket" else
+               "pin layout derived from the thesis's lengths; assumed joint ranges and edge angle (lost figures)")
         rows.append(_row(f"optimal {j} bore (full-area rule, thesis method)", "mm", THESIS["bores_mm"][i],
-                         c["optimal_bore_full_area_mm"],
-                         "exact four-bar and pin layout from the thesis's lengths; assumed joint ranges and edge angle"))
+                         c["optimal_bore_full_area_mm"], why))
         rows.append(_row(f"optimal {j} bore ({result.area_rule} area rule)", "mm", THESIS["bores_mm"][i], c["optimal_bore_mm"],
                          "annulus area when the cylinder pulls (erratum 10), plus the reasons above"))
         rows.append(_row(f"catalogue {j} bore", "in", THESIS["bores_in"][i], c["catalogue_bore_in"],
