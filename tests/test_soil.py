@@ -283,3 +283,27 @@ def test_soil_summary_keys_and_consistency():
     default = soil.soil_summary(SIGMA, RHO, PHI, DEPTH_M, WIDTH_M, DENSITY_KG_M3, COHESION_PA, 0.0)
     assert default["alpha_rad"] == default["alpha_c_rad"]
     assert default["N_w"] < 0.0
+
+
+def test_reference_design_soil_resists_the_cut():
+    """With the reference design's edge angle (an assumption: theta_b is not in the thesis), the soil
+    does negative work on the bucket over the digging case: the reaction opposes the cut.
+
+    Independent check: tip velocity from finite differences of the tip position in time.
+    """
+    import excavator_sizing as es
+    from excavator_sizing import sizing
+
+    design = es.load_design()
+    motion = sizing.case_motion(design, "EEE", "digging")
+    tip = es.tip_position(design, motion.q)
+    dt = motion.time_s[1] - motion.time_s[0]
+    v = np.gradient(tip, dt, axis=0)
+    power = (motion.tip_force_n * v).sum(axis=1)
+    work = np.trapezoid(power, motion.time_s)
+    assert work < 0.0
+    # what the soil gives back where the fixed-direction reaction happens to assist is small
+    assisting = np.trapezoid(np.maximum(power, 0.0), motion.time_s)
+    assert assisting < 0.05 * abs(work)
+    # the force magnitude is the design's critical force throughout
+    assert np.allclose(np.hypot(*motion.tip_force_n.T), design.soil.critical_force_n, rtol=1e-12)
