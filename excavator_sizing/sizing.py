@@ -669,7 +669,14 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
     port_area = math.pi * design.valves.port_radius_m ** 2
     for i, j in enumerate(JOINTS):
         limits.append(_limit(f"{j} valve flow", peak_of(f"{j}_flow_m3_s"), design.valves.max_flow_m3_s, "L/min", scale=6e4))
-        limits.append(_limit(f"{j} cylinder pressure", peak_of(f"{j}_pressure_drop_Pa"), ps, "MPa", scale=1e-6))
+        row = _limit(f"{j} cylinder pressure", peak_of(f"{j}_pressure_drop_Pa"), ps, "MPa", scale=1e-6)
+        for (load, case), s in zip(sized_cases(design), series):
+            neg = s[f"{j}_valve_drop_Pa"] < 0.0
+            if neg.any():  # Eqs 6.26-6.28: a negative valve drop means the cylinder is undersized
+                row["message"] += (f"; undersized: the valve drop turns negative at t = {s['time_s'][np.argmax(neg)]:.3f} s "
+                                   f"({load} {case}); a larger bore or a higher supply pressure fixes it")
+                break
+        limits.append(row)
         q = np.concatenate([s[f"{j}_flow_m3_s"] for s in series])
         dpv = np.concatenate([s[f"{j}_valve_drop_Pa"] for s in series])
         need = valve_required_area_m2(q, dpv, cd, rho, margin)
