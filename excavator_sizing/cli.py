@@ -1,0 +1,795 @@
+"""The ``excavator-size`` command line.
+
+Every command loads a design (the bundled thesis machine unless ``--design FILE``), applies the
+``--set KEY=VALUE`` overrides, and prints or writes its piece of the analysis. Exit codes:
+
+    0  success (``check``: every limit is met)
+    1  ``check`` only: at least one limit fails (one line per failed limit, with its margin)
+    2  bad input: a design key, a file, an option; one line on stderr naming the key and the fix
+
+Imports are kept light on purpose: ``check`` must not load matplotlib or pandas (the report code
+imports them lazily), and rich loads only when a table or a progress bar is drawn.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+import click
+
+from . import __version__
+from .design import JOINTS, REFERENCE_DESIGN, DesignError
+
+EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
+FORMATS = ("table", "csv", "json")
+
+# ----------------------------------------------------------------------------- errors
+
+
+class InputError(DesignError):
+    """Bad command-line input that is not a design key (an existing file, an option value)."""
+
+
+def _user_errors():
+    errors = [DesignError]
+    report = sys.modules.get("excavator_sizing.report")
+    if report is not None:
+        errors.append(report.ReportError)
+    return tuple(errors)
+
+
+def _fail(message: str, code: int = EXIT_INPUT):
+    click.echo(f"excavator-size: error: {message}", err=True)
+    sys.exit(code)
+
+
+class _Group(click.Group):
+    """A click group that turns bad input into one line on stderr and exit code 2 (no traceback)."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except click.exceptions.Exit:
+            raise
+        except click.ClickException:
+            raise
+        except KeyboardInterrupt:
+            click.echo("excavator-size: interrupted (nothing half-written was left behind)", err=True)
+            sys.exit(130)
+        except Exception as exc:  # noqa: BLE001 - only user errors are caught; the rest re-raise
+            if isinstance(exc, _user_errors()):
+                message = str(exc).replace("\n", " ")
+                _fail(message)
+            if isinstance(exc, OSError) and exc.filename is not None:
+                _fail(f"{exc.filename}: {exc.strerror or exc}")
+            raise
+
+
+# ----------------------------------------------------------------------------- shared options
+
+
+def _design_option(f):
+    return click.option("--design", "-d", "design_path", metavar="FILE", default=None,
+                        help="Design file (TOML). Default: the bundled thesis machine (jkuat-backhoe).")(f)
+
+
+def _common_options(f):
+    f = click.option("--quiet", "-q", is_flag=True, help="Print only the command's result and errors; no progress.")(f)
+    f = click.option("--set", "-s", "sets", metavar="KEY=VALUE", multiple=True,
+                     help="Override a design-file key by its dotted name, e.g. --set cylinders.boom.bore_mm=57.15 "
+                          "(repeatable; VALUE in TOML syntax).")(f)
+    return f
+
+
+def _format_option(f):
+    return click.option("--format", "-f", "fmt", type=click.Choice(FORMATS), default="table", show_default=True,
+                        help="table: a rich table; csv or json: machine-readable on stdout.")(f)
+
+
+def _load(design_path, sets):
+    from .design import load_design
+
+    return load_design(design_path, list(sets))
+
+
+def _console(stderr: bool = False):
+    from rich.console import Console
+
+    stream = sys.stderr if stderr else sys.stdout
+    no_color = bool(os.environ.get("NO_COLOR"))
+    width = None if stream.isatty() else int(os.environ.get("COLUMNS", "200") or 200)
+    return Console(file=stream, no_color=no_color, width=width, highlight=False,
+                   soft_wrap=False, emoji=False)
+
+
+def _info(quiet: bool, message: str):
+    if not quiet:
+        click.echo(message, err=True)
+
+
+class _Progress:
+    """A rich progress bar on stderr when it is a terminal (and not --quiet); silent otherwise."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self._bar = None
+        self._task = None
+
+    def __enter__(self):
+        if self.enabled:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self._bar = Progress(TextColumn("{task.description:<34}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                                 TimeElapsedColumn(), console=_console(stderr=True), transient=True)
+            self._bar.__enter__()
+            self._task = self._bar.add_task("starting", total=1)
+        return self
+
+    def __call__(self, description: str, completed: int | None = None, total: int | None = None):
+        """Report progress: ``description`` of the step now running, ``completed`` of ``total`` steps."""
+        if self._bar is None:
+            return
+        kwargs = {"description": description}
+        if total is not None:
+            kwargs["total"] = total
+        if completed is not None:
+            kwargs["completed"] = completed
+        self._bar.update(self._task, **kwargs)
+
+    def __exit__(self, *exc):
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+        return False
+
+
+def _progress(quiet: bool) -> _Progress:
+    return _Progress(enabled=(not quiet) and sys.stderr.isatty() and not os.environ.get("EXCAVATOR_SIZE_NO_PROGRESS"))
+
+
+# ----------------------------------------------------------------------------- output helpers
+
+
+def _plain(value):
+    """A JSON/CSV-friendly Python value from numpy scalars, arrays and dataclasses."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {k: _plain(v) for k, v in dataclasses.asdict(value).items()}
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist"):
+        return _plain(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _rows(rows) -> list[dict]:
+    """Rows (dicts, dataclasses or named tuples) as a list of plain dicts."""
+    out = []
+    for r in rows or ():
+        if isinstance(r, dict):
+            out.append({k: _plain(v) for k, v in r.items()})
+        elif hasattr(r, "_asdict"):
+            out.append({k: _plain(v) for k, v in r._asdict().items()})
+        else:
+            out.append(_plain(r))
+    return out
+
+
+def _cell_csv(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def _write_csv(rows: list[dict], columns=None, stream=None):
+    import csv
+
+    stream = stream or sys.stdout
+    columns = list(columns or (rows[0].keys() if rows else []))
+    w = csv.writer(stream, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([_cell_csv(r.get(c)) for c in columns])
+
+
+def _cell_text(v, column: str = "") -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return str(v)
+        if column.endswith("margin") or column == "relative_difference":
+            return f"{v:+.1%}"
+        a = abs(v)
+        if a != 0 and (a >= 1e6 or a < 1e-3):
+            return f"{v:.4g}"
+        return f"{v:,.4g}" if a >= 1e4 else f"{v:.4g}"
+    return str(v)
+
+
+SUFFIX_UNITS = (  # column suffix -> (display unit, factor) for tables; CSV and JSON stay in SI
+    ("_Nm", "N m", 1.0), ("_m3_s", "L/min", 6e4), ("_Pa", "MPa", 1e-6), ("_W", "kW", 1e-3), ("_N", "kN", 1e-3),
+    ("_mm", "mm", 1.0), ("_in", "in", 1.0), ("_rad_s2", "rad/s²", 1.0), ("_rad_s", "rad/s", 1.0), ("_rad", "rad", 1.0),
+    ("_m_s", "m/s", 1.0), ("_m_per_rad", "m/rad", 1.0), ("_m", "m", 1.0), ("_s", "s", 1.0),
+)
+
+
+def _pretty(column: str) -> tuple[str, float]:
+    """A table header with its unit, and the factor from the SI column to the shown unit."""
+    for suffix, unit, factor in SUFFIX_UNITS:
+        if column.endswith(suffix):
+            return f"{column[: -len(suffix)].replace('_', ' ')} [{unit}]", factor
+    return column.replace("_", " "), 1.0
+
+
+def _print_table(rows: list[dict], title: str, columns=None, note: str | None = None, transpose_by: str | None = None):
+    """A rich table; ``transpose_by``: one column per row (named by that key), one row per quantity."""
+    from rich.table import Table
+    from rich.text import Text
+
+    columns = list(columns or (rows[0].keys() if rows else []))
+    table = Table(title=Text(title), title_justify="left", header_style="bold")
+    if transpose_by:
+        table.add_column("quantity")
+        for r in rows:
+            table.add_column(Text(str(r.get(transpose_by))), justify="right")
+        for c in columns:
+            if c == transpose_by:
+                continue
+            header, factor = _pretty(c)
+            cells = []
+            for r in rows:
+                v = r.get(c)
+                cells.append(_cell_text(v * factor if _is_number(v) else v, c))
+            table.add_row(Text(header), *(Text(c) for c in cells))
+    else:
+        factors = []
+        for c in columns:
+            header, factor = _pretty(c)
+            factors.append(factor)
+            numeric = any(_is_number(r.get(c)) for r in rows)
+            table.add_column(Text(header), justify="right" if numeric else "left", overflow="fold")
+        for r in rows:
+            table.add_row(*(Text(_cell_text(r.get(c) * f if _is_number(r.get(c)) else r.get(c), c))
+                            for c, f in zip(columns, factors)))
+    console = _console()
+    console.print(table)
+    if note:
+        console.print(Text(note))
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _emit(rows: list[dict], fmt: str, title: str, columns=None, note: str | None = None, json_obj=None):
+    if fmt == "json":
+        click.echo(json.dumps(_plain(json_obj if json_obj is not None else rows), indent=2, allow_nan=False))
+    elif fmt == "csv":
+        _write_csv(rows, columns)
+    else:
+        _print_table(rows, title, columns, note)
+
+
+UNIT_DISPLAY = {  # SI unit -> (display unit, factor)
+    "W": ("kW", 1e-3), "Pa": ("MPa", 1e-6), "m3/s": ("L/min", 6e4), "m3_s": ("L/min", 6e4),
+    "m": ("mm", 1e3), "N": ("kN", 1e-3), "s": ("s", 1.0),
+}
+
+
+def _human(value, unit: str) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return f"{value} {unit}".strip()
+    if not isinstance(value, (int, float)):
+        return f"{value} {unit}".strip()
+    shown, factor = UNIT_DISPLAY.get(unit, (unit, 1.0))
+    return f"{value * factor:.4g} {shown}".strip()
+
+
+def _sizing():
+    from . import sizing
+
+    return sizing
+
+
+EXAMPLES = {
+    "main": """
+\b
+Examples:
+  excavator-size init my-backhoe.toml         # start from the thesis machine
+  excavator-size check --design my-backhoe.toml
+  excavator-size report --design my-backhoe.toml
+  excavator-size sweep --set duty.cycle_time_s=5
+""",
+}
+
+
+# ----------------------------------------------------------------------------- group
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
+             epilog=EXAMPLES["main"])
+@click.version_option(__version__, "--version", "-V", prog_name="excavator-size",
+                      message="%(prog)s %(version)s")
+def main():
+    """Size the hydraulics of a small backhoe excavator from first-principles dynamics.
+
+    Every command reads a design file (--design FILE; the bundled thesis machine by default) and
+    takes --set KEY=VALUE overrides. Exit codes: 0 ok, 1 a limit fails (check), 2 bad input.
+    """
+
+
+# ----------------------------------------------------------------------------- init
+
+
+def _split_comment(text: str) -> tuple[str, str]:
+    """Split a TOML value text into (value, '   # comment') at the first # outside a string."""
+    quote = None
+    for i, ch in enumerate(text):
+        if quote:
+            if ch == quote:
+                quote = None
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "#":
+            value = text[:i]
+            stripped = value.rstrip()
+            return stripped, value[len(stripped):] + text[i:]
+    return text.rstrip(), ""
+
+
+def _set_in_text(text: str, key: str, value) -> str:
+    """Rewrite one dotted key of a TOML text in place, keeping its comments and layout.
+
+    Handles ``key = value`` lines in their ``[table]``, keys of one-line inline tables
+    (``barrel_pin = { body = "base", x_mm = ..., y_mm = ... }``) and commented-out keys
+    (``# cutting_angle_deg = ...``: the new line goes right below); any other key is added at
+    the end of its table (a new table at the end of the file if need be).
+    """
+    import re
+
+    header = re.compile(r"^\s*\[([A-Za-z0-9_.\-]+)\]\s*(#.*)?$")
+    parts = key.split(".")
+    literal = _toml_literal(value)
+    lines = text.split("\n")
+    headers: dict[str, int] = {}
+    for i, line in enumerate(lines):
+        m = header.match(line)
+        if m:
+            headers.setdefault(m.group(1), i)
+    cut = next((c for c in range(len(parts) - 1, 0, -1) if ".".join(parts[:c]) in headers), 0)
+    table, rest = ".".join(parts[:cut]), parts[cut:]
+    start = headers[table] + 1 if table else 0
+    end = next((i for i in range(start, len(lines)) if header.match(lines[i])), len(lines))
+    name = rest[0]
+    assign = re.compile(rf"^(\s*){re.escape(name)}\s*=\s*(.*)$")
+    for i in range(start, end):
+        m = assign.match(lines[i])
+        if not m:
+            continue
+        value_text, comment = _split_comment(m.group(2))
+        if len(rest) == 1:
+            if comment:
+                spacing = comment[: len(comment) - len(comment.lstrip())]
+                comment = f"{spacing}# init --set, was {value_text}; {comment.lstrip()[1:].lstrip()}"
+            lines[i] = f"{m.group(1)}{name} = {literal}{comment}"
+            return "\n".join(lines)
+        if len(rest) == 2 and value_text.startswith("{") and value_text.endswith("}"):
+            inner = value_text[1:-1].strip()
+            sub = re.compile(rf"(^|,)(\s*){re.escape(rest[1])}\s*=\s*[^,]+")
+            if sub.search(inner):
+                inner = sub.sub(lambda mm: f"{mm.group(1)}{mm.group(2)}{rest[1]} = {literal}", inner, count=1)
+            else:
+                inner = f"{inner}, {rest[1]} = {literal}" if inner else f"{rest[1]} = {literal}"
+            lines[i] = f"{m.group(1)}{name} = {{ {inner.strip()} }}{comment}"
+            return "\n".join(lines)
+    if len(rest) == 1:
+        commented = re.compile(rf"^\s*#\s*{re.escape(name)}\s*=")
+        for i in range(start, end):
+            if commented.match(lines[i]):
+                lines.insert(i + 1, f"{name} = {literal}")
+                return "\n".join(lines)
+    new_line = f"{'.'.join(rest)} = {literal}"
+    if table and table not in headers:
+        lines += ["", f"[{table}]", new_line, ""]
+        return "\n".join(lines)
+    while end > start and not lines[end - 1].strip():
+        end -= 1
+    lines.insert(end, new_line)
+    return "\n".join(lines)
+
+
+def _toml_literal(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_literal(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_literal(v)}" for k, v in value.items()) + " }"
+    raise DesignError("", f"cannot write {value!r} into a design file")
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size init                       # writes ./jkuat-backhoe.toml
+  excavator-size init my-backhoe.toml --set engine.rated_power_hp=9
+  excavator-size init my-backhoe.toml --force
+""")
+@click.argument("path", required=False, metavar="[PATH]")
+@click.option("--force", is_flag=True, help="Overwrite PATH if it exists.")
+@_common_options
+def init(path, force, sets, quiet):
+    """Write the bundled reference design (the thesis machine, fully commented) to PATH.
+
+    PATH defaults to ./jkuat-backhoe.toml. The file is refused if it exists, unless --force.
+    --set overrides are written into the file (and validated first).
+    """
+    import tempfile
+    import tomllib
+
+    from .design import apply_overrides, load_design, parse_override
+
+    target = Path(path) if path else Path.cwd() / REFERENCE_DESIGN.name
+    if target.is_dir():
+        target = target / REFERENCE_DESIGN.name
+    if target.exists() and not force:
+        raise InputError("PATH", f"{target} exists; pass --force to overwrite it or give another PATH")
+    text = REFERENCE_DESIGN.read_text(encoding="utf-8")
+    expected = apply_overrides(tomllib.loads(text), list(sets))  # names a bad key before anything else
+    for item in sets:
+        text = _set_in_text(text, *parse_override(item))
+    try:
+        written = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        written = None
+    if written != expected:
+        raise InputError("--set", "this override cannot be written into the file as text; run init without it "
+                                  "and edit the file")
+    with tempfile.TemporaryDirectory() as tmp:  # validate what would be written, before writing
+        probe = Path(tmp) / "design.toml"
+        probe.write_text(text, encoding="utf-8")
+        load_design(probe)
+    if not target.parent.exists():
+        raise InputError("PATH", f"folder {target.parent} does not exist; create it first")
+    tmp_target = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    try:
+        tmp_target.write_text(text, encoding="utf-8")
+        os.replace(tmp_target, target)
+    finally:
+        if tmp_target.exists():
+            tmp_target.unlink()
+    _info(quiet, f"wrote {target}; next: excavator-size check --design {target}")
+
+
+# ----------------------------------------------------------------------------- report
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size report                                  # -> reports/jkuat-backhoe/
+  excavator-size report --design my-backhoe.toml --out out/my-backhoe
+  excavator-size report --set duty.cycle_time_s=8 --out reports/fast-cycle
+""")
+@_design_option
+@click.option("--out", "-o", "out", metavar="DIR", default=None,
+              help="Report folder. Default: reports/<design-name>/ in the current folder.")
+@_common_options
+def report(design_path, out, sets, quiet):
+    """Write the whole analysis into a report folder (CSV tables, PNG plots, summary.json, summary.md).
+
+    The folder is written atomically: into a temporary folder beside it, renamed into place when
+    complete, so an interrupted run leaves the previous report intact. An existing folder that is
+    not a report of this tool is never touched.
+    """
+    import signal
+
+    design = _load(design_path, sets)
+    target = Path(out) if out else Path("reports") / design.name
+    from . import report as rp
+
+    rp.check_target(target)  # refuse early, before any work
+    sizing = _sizing()
+
+    def _terminate(signum, frame):  # SIGTERM: unwind so the temporary folder is removed
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate) if hasattr(signal, "SIGTERM") else None
+    try:
+        with _progress(quiet) as progress:
+            progress("sizing the design", 0, 1)
+            result = sizing.size_design(design)
+            progress("checking the limits", 0, 1)
+            check_result = sizing.check_design(design)
+            simulation = _simulation_for_report(design, progress)
+            path = rp.write_report(design, result, target, check=check_result, simulation=simulation,
+                                   progress=progress, overrides=sets)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    verdict = "PASS" if check_result.passed else "FAIL"
+    _info(quiet, f"{verdict}: wrote report {path}/ (open {path / 'summary.md'})")
+
+
+def _simulation_for_report(design, progress):
+    """The coupled forward-dynamics run for the report, if the simulation module provides it."""
+    sim = _simulation_module()
+    if sim is None:
+        return None
+    progress("simulating the coupled machine", 0, 1)
+    return sim.simulate_excavator(design)
+
+
+def _simulation_module():
+    try:
+        from . import simulation
+    except ImportError:
+        return None
+    return simulation if hasattr(simulation, "simulate_excavator") else None
+
+
+# ----------------------------------------------------------------------------- check
+
+
+def _limit_line(row: dict) -> str:
+    """One line per limit: state, then the library's message (which names the value, the limit and the margin)."""
+    state = "ok  " if row.get("passed") else "FAIL"
+    message = row.get("message") or f"{row.get('name')}: {row.get('value')} against {row.get('limit')} {row.get('unit', '')}"
+    margin = row.get("margin")
+    if "margin" not in message:
+        message += " (margin n/a)" if margin is None else f" (margin {margin * 100:+.1f} %)"
+    return f"{state} {message}"
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size check                                   # the bundled design
+  excavator-size check --design my-backhoe.toml --format json
+  excavator-size check --set engine.rated_power_hp=0.5   # exits 1
+\b
+Exit codes: 0 every limit is met, 1 a limit fails, 2 bad input.
+""")
+@_design_option
+@click.option("--basis", type=click.Choice(("hydraulic", "mechanical")), default=None,
+              help="Power basis to gate on (default: sizing.power_basis of the design, normally hydraulic).")
+@_format_option
+@_common_options
+def check(design_path, basis, fmt, sets, quiet):
+    """The CI gate: does the design stay within engine power, pump and valve ratings and supply pressure?
+
+    Prints one line per limit (only failed ones with --quiet), each with its margin, and exits
+    0 when every limit is met, 1 when one fails, 2 on bad input. Does not load the plotting stack.
+    """
+    if fmt == "csv":
+        raise InputError("--format", "check prints text or json; use --format text or --format json")
+    design = _load(design_path, sets)
+    result = _sizing().check_design(design, basis=basis)
+    limits = _rows(result.limits)
+    used_basis = basis or design.sizing.power_basis
+    if fmt == "json":
+        click.echo(json.dumps({"design": design.name, "source": design.source, "basis": used_basis,
+                               "passed": bool(result.passed), "verdict": "pass" if result.passed else "fail",
+                               "limits": limits}, indent=2, allow_nan=False))
+    else:
+        for row in limits:
+            if not quiet or not row.get("passed"):
+                click.echo(_limit_line(row))
+        failed = sum(1 for r in limits if not r.get("passed"))
+        if not quiet:
+            if result.passed:
+                click.echo(f"PASS {design.name}: all {len(limits)} limits met ({used_basis} power basis)")
+            else:
+                click.echo(f"FAIL {design.name}: {failed} of {len(limits)} limits exceeded ({used_basis} power basis)")
+    sys.exit(EXIT_OK if result.passed else EXIT_FAIL)
+
+
+# ----------------------------------------------------------------------------- sweep, size
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size sweep
+  excavator-size sweep --cycle-time 5 --format csv > sweep.csv
+  excavator-size sweep --load digging --format json
+""")
+@_design_option
+@click.option("--cycle-time", "cycle_time", type=float, default=None, metavar="S",
+              help="Cycle time [s] (default: duty.cycle_time_s of the design).")
+@click.option("--load", type=click.Choice(("all", "free", "digging")), default="all", show_default=True,
+              help="Which load to show.")
+@_format_option
+@_common_options
+def sweep(design_path, cycle_time, load, fmt, sets, quiet):
+    """Peak joint torques and powers of the eight motion cases (thesis Table 6.4), free and digging."""
+    design = _load(design_path, sets)
+    _check_cycle_time(cycle_time)
+    with _progress(quiet) as progress:
+        progress("sweeping the motion cases", 0, 1)
+        result = _sizing().size_design(design, cycle_time_s=cycle_time)
+    rows = _rows(result.sweep)
+    if load != "all":
+        rows = [r for r in rows if r.get("load") == load]
+    t = cycle_time or design.duty.cycle_time_s
+    shown = ["case", "load"] + [f"{j}_peak_torque_Nm" for j in JOINTS] + [
+        "peak_total_power_W", "peak_total_flow_m3_s", "peak_pump_power_W", "sized", "critical"]
+    _emit(rows, fmt, f"Motion-case sweep of {design.name} at a {t:g} s cycle (peak values)",
+          columns=None if fmt != "table" else [c for c in shown if any(c in r for r in rows)],
+          note=None if quiet else "critical: the case with the highest peak total joint power for its load; "
+                                  "sized: in the sizing envelope. --format csv gives every column.")
+
+
+def _check_cycle_time(value):
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise InputError("--cycle-time", f"must be a positive number of seconds, got {value!r}")
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size size
+  excavator-size size --set pump.supply_pressure_mpa=20
+  excavator-size size --table power --format csv
+""")
+@_design_option
+@click.option("--table", "which", type=click.Choice(("all", "cylinders", "power")), default="all", show_default=True,
+              help="Which table to print (csv prints one: cylinders unless --table power).")
+@_format_option
+@_common_options
+def size(design_path, which, fmt, sets, quiet):
+    """Cylinder bores (optimal and catalogue), valve ports, rod buckling and the power budget."""
+    design = _load(design_path, sets)
+    with _progress(quiet) as progress:
+        progress("sizing the design", 0, 1)
+        result = _sizing().size_design(design)
+    cylinders, power = _rows(result.cylinders), _rows(result.power)
+    flags = _rows(getattr(result, "flags", []))
+    if fmt == "json":
+        obj = {"design": design.name}
+        if which in ("all", "cylinders"):
+            obj["cylinders"] = cylinders
+        if which in ("all", "power"):
+            obj["power"] = power
+        if which == "all":
+            obj["flags"] = flags
+        _emit([], "json", "", json_obj=obj)
+    elif fmt == "csv":
+        _write_csv(power if which == "power" else cylinders)
+    else:
+        if which in ("all", "cylinders"):
+            _print_table(cylinders, f"Cylinder sizing of {design.name}", transpose_by="cylinder")
+        if which in ("all", "power"):
+            _print_table(power, f"Power budget of {design.name}", transpose_by="basis")
+            pump = _plain(getattr(result, "pump", {}) or {})
+            if pump:
+                _print_table([{"item": "pump", **pump}], f"Pump flow of {design.name}", transpose_by="item")
+        if which == "all" and flags and not quiet:
+            _print_table(flags, "Flags")
+
+
+# ----------------------------------------------------------------------------- soil
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size soil
+  excavator-size soil --set soil.cutting_angle_deg=-15.2
+  excavator-size soil --curve --format csv > nw.csv
+""")
+@_design_option
+@click.option("--curve", is_flag=True, help="Print the N-factor curve against the slip angle instead of the summary.")
+@_format_option
+@_common_options
+def soil(design_path, curve, fmt, sets, quiet):
+    """The soil wedge model (thesis section 3.1.3): cutting and slip angles, N-factors, digging force."""
+    import numpy as np
+
+    from .soil import n_factors, soil_factors
+
+    design = _load(design_path, sets)
+    sf = soil_factors(design)
+    if curve:
+        beta = np.linspace(np.deg2rad(1.0), np.deg2rad(89.0), 177)
+        nw, nc, nq = n_factors(beta, sf["alpha_rad"], design.soil.internal_friction_rad, design.soil.rake_angle_rad,
+                               design.soil.soil_tool_friction_rad)
+        data = {"beta_rad": beta, "beta_deg": np.degrees(beta), "N_w": nw, "N_c": nc, "N_q": nq}
+        rows = [dict(zip(data, vals)) for vals in zip(*(_plain(v) for v in data.values()))]
+        _emit(rows, fmt, f"N-factors against slip angle (alpha = {np.degrees(sf['alpha_rad']):.2f} deg), {design.name}",
+              json_obj=data)
+        return
+    deg = 180.0 / math.pi
+    s = design.soil
+    rows = [
+        {"quantity": "soil model", "value": s.model, "unit": "", "equation": ""},
+        {"quantity": "critical cutting angle alpha_c", "value": sf["alpha_c_rad"] * deg, "unit": "deg", "equation": "3.38"},
+        {"quantity": "cutting angle alpha used", "value": sf["alpha_rad"] * deg, "unit": "deg",
+         "equation": "soil.cutting_angle_deg or alpha_c"},
+        {"quantity": "slip angle beta (minimises N_w)", "value": sf["beta_rad"] * deg, "unit": "deg", "equation": "3.35"},
+        {"quantity": "N_w", "value": sf["N_w"], "unit": "-", "equation": "3.35"},
+        {"quantity": "N_c", "value": sf["N_c"], "unit": "-", "equation": "3.36"},
+        {"quantity": "N_q", "value": sf["N_q"], "unit": "-", "equation": "3.37"},
+        {"quantity": "wedge force", "value": sf["wedge_force_N"], "unit": "N", "equation": "3.34"},
+        {"quantity": "digging force used", "value": sf["force_N"], "unit": "N",
+         "equation": "soil.critical_force_kn" if s.model == "critical-force" else "3.34"},
+        {"quantity": "alpha reproducing the thesis's N_w = 0.6875 at 38 deg",
+         "value": _plain(sf["alpha_reproducing_thesis_rad"] * deg), "unit": "deg", "equation": "notes item 3"},
+    ]
+    _emit(rows, fmt, f"Soil model of {design.name}", json_obj={"design": design.name, "model": s.model, **sf})
+
+
+# ----------------------------------------------------------------------------- trajectory
+
+
+TRAJECTORY_COLUMNS = ("time_s",) + tuple(f"{j}_{k}" for k in ("angle_rad", "rate_rad_s", "accel_rad_s2") for j in JOINTS)
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size trajectory                          # case ERR, free space
+  excavator-size trajectory --case REE --load digging --all-columns --format csv > ree.csv
+  excavator-size trajectory --set duty.profile=cubic --rows 11
+""")
+@_design_option
+@click.option("--case", "case", default="ERR", show_default=True, metavar="CASE",
+              help="Motion case: three letters E (extend) or R (retract) for boom, arm, bucket (thesis Table 6.4).")
+@click.option("--load", type=click.Choice(("free", "digging")), default="free", show_default=True)
+@click.option("--cycle-time", "cycle_time", type=float, default=None, metavar="S",
+              help="Cycle time [s] (default: duty.cycle_time_s).")
+@click.option("--all-columns", is_flag=True, help="Every report column (torques, cylinders, flows), not only the joint motion.")
+@click.option("--rows", "n_rows", type=click.IntRange(min=2), default=21, show_default=True,
+              help="Rows shown in a table (csv and json give every sample).")
+@_format_option
+@_common_options
+def trajectory(design_path, case, load, cycle_time, all_columns, n_rows, fmt, sets, quiet):
+    """Joint angles, rates and accelerations of one motion case (thesis Figs 6.4-6.6)."""
+    sizing = _sizing()
+    case = case.upper()
+    if case not in sizing.MOTION_CASES:
+        raise InputError("--case", f"unknown motion case {case!r}; give one of {', '.join(sizing.MOTION_CASES)}")
+    _check_cycle_time(cycle_time)
+    design = _load(design_path, sets)
+    data = sizing.case_timeseries(design, case, load, cycle_time_s=cycle_time)
+    columns = list(data.keys()) if all_columns else [c for c in TRAJECTORY_COLUMNS if c in data]
+    n = len(data["time_s"])
+    if fmt == "json":
+        _emit([], "json", "", json_obj={"design": design.name, "case": case, "load": load,
+                                        **{c: data[c] for c in columns}})
+        return
+    arrays = [data[c].tolist() for c in columns]
+    if fmt == "table":
+        idx = sorted({round(i * (n - 1) / (n_rows - 1)) for i in range(n_rows)}) if n > n_rows else range(n)
+    else:
+        idx = range(n)
+    rows = [{c: arrays[k][i] for k, c in enumerate(columns)} for i in idx]
+    note = None if quiet or fmt != "table" or n <= n_rows else f"{len(rows)} of {n} samples shown; --format csv gives all."
+    _emit(rows, fmt, f"Case {case}, {load}, {design.name}", columns, note=note)
+
+
+# ----------------------------------------------------------------------------- entry
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
