@@ -1,0 +1,225 @@
+"""Tests of power (excavator_sizing.power) and of the engine check and minimum cycle time of the
+sizing pipeline (thesis section 6.6, Eqs 6.19-6.22; notes item 11).
+
+References computed here:
+
+* joint power tau_j qd_j and total joint power sum_j |tau_j qd_j| (Eq 6.22), summed by hand;
+* pump shaft power p_s Q_total / eta with Q_total = sum_j |A_filled,j x_dot_j| evaluated here;
+* the peak power at a cycle time T recomputed DIRECTLY: a fresh trajectory, fresh inverse dynamics
+  and fresh timeseries at T (``case_timeseries`` over ``sized_cases``, with the sized catalogue
+  bores), never through the library's PowerModel;
+* the hydraulic peak scales exactly as 1 / T (flows are A J qd and qd ~ 1 / T), so its minimum
+  cycle time has the closed form T0 P(T0) / P_rated.
+
+Tolerances: 1e-12 for identities of float expressions (few eps); 1e-9 for the PowerModel against
+a direct computation (the same torques assembled as tau_static + tau_dyn / T^2 instead of in one
+pass: cancellation between the two parts costs at most ~1e3 eps of the torque scale); 1e-6 where
+the issue asks for it (peak power at the minimum cycle time on the engine rating; brentq there
+runs to ~1e-15).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from excavator_sizing import power as pw
+from excavator_sizing import sizing as sz
+from excavator_sizing.design import load_design
+
+JOINTS = ("boom", "arm", "bucket")
+HP = 745.699872  # W per mechanical horsepower (550 ft lbf / s)
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design()
+
+
+@pytest.fixture(scope="module")
+def result(design):
+    return sz.size_design(design)
+
+
+@pytest.fixture(scope="module")
+def cat_bores(result):
+    return np.array([r["catalogue_bore_mm"] * 1e-3 for r in result.cylinders])
+
+
+def direct_peak(design, bores, cycle_time_s, basis):
+    """Peak power over the sizing envelope at one cycle time, from scratch."""
+    col = "total_power_W" if basis == "mechanical" else "pump_power_W"
+    return max(float(np.max(sz.case_timeseries(design, case, load, cycle_time_s, bores)[col]))
+               for load, case in sz.sized_cases(design))
+
+
+# --------------------------------------------------------------------------------------------
+# power functions
+# --------------------------------------------------------------------------------------------
+def test_power_functions_on_exact_numbers():
+    tau = np.array([[100.0, -20.0, 5.0], [-3.0, 4.0, 0.0]])
+    qd = np.array([[0.5, 0.25, -2.0], [1.0, -1.0, 7.0]])
+    jp = pw.joint_powers_w(tau, qd)
+    np.testing.assert_array_equal(jp, [[50.0, -5.0, -10.0], [-3.0, -4.0, 0.0]])
+    np.testing.assert_array_equal(pw.total_joint_power_w(jp), [65.0, 7.0])  # Eq 6.22: no recovery
+    assert pw.pump_shaft_power_w(14.5e6, 4.7e-4, 0.85) == pytest.approx(14.5e6 * 4.7e-4 / 0.85, rel=1e-15)
+    # notes item 11: the thesis's own 28 L/min at 14.5 MPa is 6.8 kW at the shaft, above 6.5 hp
+    p = pw.pump_shaft_power_w(14.5e6, 28.0 / 60000.0, 1.0)
+    assert p == pytest.approx(6766.7, rel=1e-4) and p > 6.5 * HP
+    assert pw.engine_margin(3.0, 4.0) == pytest.approx(0.25, rel=1e-15)
+    assert pw.engine_margin(5.0, 4.0) == pytest.approx(-0.25, rel=1e-15)
+    assert pw.BASES == ("hydraulic", "mechanical")
+
+
+def test_engine_rating_is_6_5_hp(design):
+    assert design.engine.rated_power_w == pytest.approx(6.5 * HP, rel=1e-12)
+
+
+@pytest.mark.parametrize("key", [("free", "ERR"), ("digging", "EEE"), ("free", "RER")])
+def test_timeseries_power_columns(design, cat_bores, key):
+    load, case = key
+    m = sz.case_motion(design, case, load)
+    cols = sz.timeseries(design, m, cat_bores)
+    total = np.zeros(len(m.time_s))
+    flow = np.zeros(len(m.time_s))
+    for i, j in enumerate(JOINTS):
+        p = m.torque_nm[:, i] * m.qd[:, i]  # Eqs 6.19-6.21
+        np.testing.assert_allclose(cols[f"{j}_power_W"], p, rtol=1e-15, atol=0)
+        total += np.abs(p)
+        cyl = getattr(design.cylinders, j)
+        v = m.jacobian_m_per_rad[:, i] * m.qd[:, i]
+        area = np.where(v >= 0, math.pi * cat_bores[i] ** 2 / 4, math.pi * (cat_bores[i] ** 2 - cyl.rod_m**2) / 4)
+        flow += np.abs(area * v)
+    np.testing.assert_allclose(cols["total_power_W"], total, rtol=1e-13, atol=0)
+    ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
+    np.testing.assert_allclose(cols["pump_power_W"], ps * flow / eta, rtol=1e-13, atol=0)
+    # physics: where a cylinder is driven (force and velocity of one sign, so the pressurised
+    # chamber is the one being filled) the pump delivers p_s |Q_j| >= |dp_j| |Q_j| = |F_j x_dot_j|
+    # = |tau_j qd_j|, because at the catalogue bores |dp_j| <= p_s (valve drops >= 0)
+    # (an overrunning cylinder, e.g. the boom lowered against gravity in RER, is excluded)
+    n_driven = 0
+    for i, j in enumerate(JOINTS):
+        assert cols[f"{j}_valve_drop_Pa"].min() >= 0
+        driven = np.sign(cols[f"{j}_cylinder_force_N"]) == np.sign(cols[f"{j}_piston_velocity_m_s"])
+        n_driven += int(driven.sum())
+        lhs = ps * np.abs(cols[f"{j}_flow_m3_s"][driven])
+        assert np.all(lhs >= np.abs(cols[f"{j}_power_W"][driven]) * (1 - 1e-12))
+    assert n_driven > 400
+
+
+# --------------------------------------------------------------------------------------------
+# the exact time scaling of the PowerModel
+# --------------------------------------------------------------------------------------------
+def test_power_model_time_scaling_is_exact(design, cat_bores):
+    model = sz.power_model(design, cat_bores, "working")
+    cases = sz.sized_cases(design)
+    assert model.tau_static.shape == (len(cases), design.duty.samples, 3)
+    for T in (2.5, 7.0, 31.0):
+        for k, (load, case) in enumerate(cases):
+            m = sz.case_motion(design, case, load, T)
+            tau = model.tau_static[k] + model.tau_dyn[k] / T**2
+            scale = np.abs(m.torque_nm).max(axis=0)
+            np.testing.assert_allclose(tau, m.torque_nm, rtol=0, atol=1e-9 * scale.max())
+            for i in range(3):
+                np.testing.assert_allclose(tau[:, i], m.torque_nm[:, i], rtol=0, atol=1e-9 * scale[i])
+            # qd near the ends is a difference of polynomial terms: compare to the peak rate's scale
+            np.testing.assert_allclose(model.qd1[k] / T, m.qd, rtol=0, atol=1e-12 * np.abs(m.qd).max())
+            cols = sz.timeseries(design, m, cat_bores, "working")
+            np.testing.assert_allclose(model.flow1[k] / T, cols["total_flow_m3_s"], rtol=0,
+                                       atol=1e-12 * cols["total_flow_m3_s"].max())
+        for basis in pw.BASES:
+            assert model.peak_w(T, basis) == pytest.approx(direct_peak(design, cat_bores, T, basis), rel=1e-9)
+
+
+def test_static_part_is_gravity_and_soil_only(design, cat_bores):
+    """tau_static is the torque holding each pose at rest; in free space it does not depend on
+    the direction of travel, so ERR and REE static parts mirror exactly."""
+    model = sz.power_model(design, cat_bores, "working")
+    cases = sz.sized_cases(design)
+    e, r = cases.index(("free", "ERR")), cases.index(("free", "REE"))
+    scale = np.abs(model.tau_static[e]).max()
+    np.testing.assert_allclose(model.tau_static[e], model.tau_static[r][::-1], rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(model.tau_dyn[e], model.tau_dyn[r][::-1], rtol=0,
+                               atol=1e-9 * np.abs(model.tau_dyn[e]).max())
+    # a very slow cycle (T = 1e6 s: tau_dyn / T^2 ~ 1e-9 N m) needs just the static torques
+    m1 = sz.case_motion(design, "ERR", "free", 1e6)
+    np.testing.assert_allclose(model.tau_static[e], m1.torque_nm, rtol=0, atol=1e-9 * scale)
+
+
+# --------------------------------------------------------------------------------------------
+# peak power, engine check and minimum cycle time
+# --------------------------------------------------------------------------------------------
+def test_reported_peak_powers_at_the_cycle_time(design, result, cat_bores):
+    rated = design.engine.rated_power_w
+    by = result.power_by_basis
+    assert set(by) == set(pw.BASES)
+    assert by[design.sizing.power_basis]["gated"] and result.basis == "hydraulic"
+    for basis, row in by.items():
+        for T, key in ((design.duty.cycle_time_s, "peak_power_W"), (design.duty.initial_cycle_time_s,
+                                                                    "peak_power_initial_W")):
+            assert row[key] == pytest.approx(direct_peak(design, cat_bores, T, basis), rel=1e-9)
+        assert row["engine_rated_W"] == pytest.approx(rated, rel=1e-15)
+        assert row["margin"] == pytest.approx((rated - row["peak_power_W"]) / rated, rel=1e-12)
+        assert row["within_rating"] == (row["peak_power_W"] <= rated)
+        flagged = any(f["kind"] == "engine-power" and f" {basis} " in f["message"] for f in result.flags)
+        assert flagged == (not row["within_rating"])
+    # the hydraulic basis is the larger one (notes item 11)
+    assert by["hydraulic"]["peak_power_W"] > by["mechanical"]["peak_power_W"]
+
+
+@pytest.mark.parametrize("basis", pw.BASES)
+def test_minimum_cycle_time_puts_the_peak_exactly_on_the_rating(design, result, cat_bores, basis):
+    rated = design.engine.rated_power_w
+    t_min = result.power_by_basis[basis]["minimum_cycle_time_s"]
+    assert 0.05 < t_min < 3600
+    assert direct_peak(design, cat_bores, t_min, basis) == pytest.approx(rated, rel=1e-6)
+    assert direct_peak(design, cat_bores, 0.99 * t_min, basis) > rated   # 1 % faster fails
+    assert direct_peak(design, cat_bores, 1.01 * t_min, basis) <= rated  # 1 % slower passes
+    if basis == "hydraulic":
+        # P_hyd(T) = P_hyd(T0) T0 / T exactly, so T_min = T0 P_hyd(T0) / P_rated
+        T0 = design.duty.cycle_time_s
+        assert t_min == pytest.approx(T0 * direct_peak(design, cat_bores, T0, basis) / rated, rel=1e-9)
+
+
+@pytest.mark.parametrize("basis", pw.BASES)
+def test_check_design_at_the_minimum_cycle_time(basis):
+    """With the sized catalogue bores put into the design, the engine row of the gate passes just
+    above the minimum cycle time and fails just below it."""
+    design = load_design()
+    res = sz.size_design(design)
+    bores = [f"cylinders.{j}.bore_mm={r['catalogue_bore_mm']!r}" for j, r in zip(JOINTS, res.cylinders)]
+    sized = load_design(overrides=bores)
+    t_min = res.power_by_basis[basis]["minimum_cycle_time_s"]
+    name = f"engine power ({basis} basis)"
+    for factor, ok in ((1.01, True), (0.99, False)):
+        chk = sz.check_design(sized, basis=basis, cycle_time_s=factor * t_min)
+        row = next(r for r in chk.limits if r["name"] == name)
+        assert row["passed"] is ok
+        assert row["margin"] == pytest.approx((row["limit"] - row["value"]) / row["limit"], rel=1e-12)
+
+
+def test_minimum_cycle_time_bounds(design, cat_bores):
+    model = sz.power_model(design, cat_bores, "working")
+    # an engine that can do anything: the fastest cycle considered
+    assert sz.minimum_cycle_time_s(model, 1e12, "hydraulic") == 0.05
+    # rating equal to the peak at 20 s on the hydraulic basis: exactly 20 s (P ~ 1 / T)
+    p20 = model.peak_w(20.0, "hydraulic")
+    assert sz.minimum_cycle_time_s(model, p20, "hydraulic") == pytest.approx(20.0, rel=1e-12)
+    with pytest.raises(sz.SizingError) as info:
+        sz.minimum_cycle_time_s(model, 1e-3, "mechanical")
+    assert info.value.key == "engine.rated_power_hp"
+
+
+def test_engine_power_gate_fails_for_a_small_engine():
+    big = ([f"cylinders.{j}.bore_mm=101.6" for j in JOINTS] + [f"cylinders.{j}.rod_mm=40" for j in JOINTS]
+           + ["pump.max_flow_l_min=500", "valves.max_flow_l_min=500"])
+    for basis in pw.BASES:
+        chk = sz.check_design(load_design(overrides=["engine.rated_power_hp=0.5", *big]), basis=basis)
+        assert not chk.passed
+        names = [r["name"] for r in chk.failed]
+        assert names == [f"engine power ({basis} basis)"]
+        assert "engine power" in names[0]
+        assert chk.failed[0]["limit"] == pytest.approx(0.5 * HP * 1e-3, rel=1e-12)
+        assert chk.failed[0]["margin"] < 0

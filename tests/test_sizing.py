@@ -1,0 +1,766 @@
+"""Tests of the hydraulic sizing pipeline (excavator_sizing.sizing, issue 3; thesis sections 6.5-6.8).
+
+Every number the library returns is checked against a reference computed HERE, independently:
+
+* joint ranges and motion cases: the quintic of Eqs 6.1-6.12 written out (s = 10 u^3 - 15 u^4 +
+  6 u^5), the boom and arm cylinder lengths from the pin coordinates by plain vector algebra, the
+  bucket cylinder from our own circle intersection of the four-bar D-L-K-G;
+* forces, pressures, flows: F = tau / r, A_p = pi D^2 / 4, A_a = pi (D^2 - d^2) / 4 evaluated here;
+  piston velocity by central differences in time of the cylinder lengths;
+* bores: the closed form of Eq 6.29 (the peak of max(push / A_p, pull / A_a) is monotone in D, so
+  D_opt = max(sqrt(4 push / (pi p_s)), sqrt(4 pull / (pi p_s) + d^2)); full-area rule
+  sqrt(4 max|F| / (pi p_s))); catalogues read from the CSV files with the csv module;
+* ports: the demand |Q(t)| against (1 - m) C_d pi r^2 sqrt(2 dp_v / rho) (Eq 6.33) evaluated here;
+* buckling: Euler pi^2 E (pi d^4 / 64) / L^2 with L = brackets + end caps + barrel + stroke read
+  from the TOML file itself;
+* soil headline numbers: Eqs 3.36 and 3.38 written out.
+
+Tolerances (relative unless stated):
+
+* 1e-12 for identities between two float expressions of the same quantity (a division followed
+  by a multiplication, a sum of three terms): round-off is a few eps ~ 1e-15.
+* 1e-9 for values the library finds by root finding (brentq with xtol 1e-15 m on a ~0.06 m bore,
+  i.e. ~1e-14 relative) compared with a closed form, and for the ERR/REE mirror (the two
+  trajectories are built from different float expressions, q0 + D s(u) vs q1 - D s(1 - u);
+  the torques then differ by ~1e2 eps of their scale).
+* 1e-6 where the issue asks for it (the peak pressure at the optimum equals p_s).
+* finite differences: the truncation bound dt^2 / 6 max|L'''| (estimated from third differences
+  of the same data) plus round-off eps |L| / dt, times a safety factor of 4.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from excavator_sizing import sizing as sz
+from excavator_sizing.design import REFERENCE_DESIGN, DesignError, load_design
+from excavator_sizing.kinematics import cylinder_jacobians, cylinder_lengths, joint_ranges
+
+JOINTS = ("boom", "arm", "bucket")
+ROOT = Path(__file__).resolve().parent.parent
+CATALOGUES = ROOT / "data" / "catalogues"
+RAW = tomllib.loads(REFERENCE_DESIGN.read_text(encoding="utf-8"))
+EPS = np.finfo(float).eps
+
+
+# --------------------------------------------------------------------------------------------
+# independent references
+# --------------------------------------------------------------------------------------------
+def piston_area(d):
+    return math.pi * d * d / 4.0
+
+
+def annulus_area(d, rod):
+    return math.pi * (d * d - rod * rod) / 4.0
+
+
+def read_catalogue(name, series):
+    """Sizes [m] of one series, read with the csv module (not through the library)."""
+    size_key = "bore_mm" if name == "bores.csv" else "diameter_mm"
+    with open(CATALOGUES / name, newline="", encoding="utf-8") as fh:
+        sizes = sorted(float(r[size_key]) * 1e-3 for r in csv.DictReader(fh) if r["series"] == series)
+    assert sizes, f"no {series} series in {name}"
+    return sizes
+
+
+def smallest_at_or_above(value, sizes, above=0.0):
+    ok = [s for s in sizes if s >= value and s > above]
+    return ok[0] if ok else None
+
+
+def quintic_s(u):
+    return 10 * u**3 - 15 * u**4 + 6 * u**5
+
+
+def rot(theta, v):
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([c * v[0] - s * v[1], s * v[0] + c * v[1]], axis=-1)
+
+
+def my_lengths(design, q):
+    """Cylinder pin-to-pin lengths [m] from the pin coordinates, (N, 3); bucket: both four-bar
+    assembly candidates (N, 2) are returned separately as the third item."""
+    q = np.atleast_2d(q)
+    cb, ca, ck = design.cylinders.boom, design.cylinders.arm, design.cylinders.bucket
+    # boom: barrel pin E on the base, rod pin B on the boom (both frames have their origin at A)
+    assert (cb.barrel_pin.body, cb.rod_pin.body) == ("base", "boom")
+    e = np.array([cb.barrel_pin.x_m, cb.barrel_pin.y_m])
+    b = np.array([cb.rod_pin.x_m, cb.rod_pin.y_m])
+    boom = np.linalg.norm(rot(q[:, 0], b) - e, axis=1)
+    # arm: barrel pin I on the boom, rod pin F on the arm, arm frame at C = (L_boom, 0) in the boom frame
+    assert (ca.barrel_pin.body, ca.rod_pin.body) == ("boom", "arm")
+    i_pin = np.array([ca.barrel_pin.x_m, ca.barrel_pin.y_m])
+    f_pin = np.array([ca.rod_pin.x_m, ca.rod_pin.y_m])
+    c = np.array([design.links.boom.length_m, 0.0])
+    arm = np.linalg.norm(c + rot(q[:, 1], f_pin) - i_pin, axis=1)
+    # bucket: barrel pin J on the arm, rod end at K, K on circle(L, LK) and circle(G, KG)
+    assert (ck.barrel_pin.body, ck.rod_pin.body) == ("arm", "linkage")
+    j = np.array([ck.barrel_pin.x_m, ck.barrel_pin.y_m])
+    lk = design.linkage
+    lpin = np.array(lk.arm_pin_m)
+    d = np.array([design.links.arm.length_m, 0.0])
+    g = d + rot(q[:, 2], np.array(lk.bucket_pin_m))
+    sep = g - lpin
+    s = np.linalg.norm(sep, axis=1)
+    a = (lk.side_link_m**2 - lk.coupler_m**2 + s**2) / (2 * s)
+    h = np.sqrt(lk.side_link_m**2 - a**2)
+    u = sep / s[:, None]
+    perp = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    cands = [np.linalg.norm(lpin + a[:, None] * u + side * h[:, None] * perp - j, axis=1) for side in (1.0, -1.0)]
+    return boom, arm, np.stack(cands, axis=1)
+
+
+# --------------------------------------------------------------------------------------------
+# fixtures (module scope: the whole file runs in a few seconds)
+# --------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def design():
+    return load_design()
+
+
+@pytest.fixture(scope="module")
+def result(design):
+    return sz.size_design(design)
+
+
+@pytest.fixture(scope="module")
+def motions(design):
+    """Every (load, case) motion at the design cycle time (bore independent)."""
+    return {(load, case): sz.case_motion(design, case, load) for load in sz.LOADS for case in sz.MOTION_CASES}
+
+
+@pytest.fixture(scope="module")
+def envelope_forces(design, motions):
+    """Per cylinder, the concatenated force histories F = tau / r of the sizing envelope (rebuilt here)."""
+    out = {}
+    for i, j in enumerate(JOINTS):
+        out[j] = np.concatenate([motions[k].torque_nm[:, i] / motions[k].jacobian_m_per_rad[:, i]
+                                 for k in sz.sized_cases(design)])
+    return out
+
+
+def push_pull(f):
+    return float(max(np.max(f), 0.0)), float(max(np.max(-f), 0.0))
+
+
+def closed_form_bore(push, pull, rod, ps, rule):
+    if rule == "full":
+        return math.sqrt(4 * max(push, pull) / (math.pi * ps))
+    return max(math.sqrt(4 * push / (math.pi * ps)), math.sqrt(4 * pull / (math.pi * ps) + rod * rod))
+
+
+def my_peak_pressure(f, d, rod, rule):
+    push, pull = push_pull(f)
+    if rule == "full":
+        return max(push, pull) / piston_area(d)
+    return max(push / piston_area(d), pull / annulus_area(d, rod))
+
+
+# --------------------------------------------------------------------------------------------
+# motion cases
+# --------------------------------------------------------------------------------------------
+def test_sized_envelope_is_eight_free_cases_plus_the_design_digging_cases(design):
+    assert sz.MOTION_CASES == ("EEE", "EER", "ERE", "REE", "ERR", "RER", "RRE", "RRR")  # Table 6.4
+    assert sz.sized_cases(design) == [("free", c) for c in sz.MOTION_CASES] + [("digging", "EEE")]
+
+
+def test_my_cylinder_lengths_and_jacobians_agree_with_the_library(design):
+    """Sanity of the references used below: own pin geometry and central differences of it."""
+    r = joint_ranges(design)
+    q = np.stack([np.linspace(lo, hi, 41) for lo, hi in r], axis=1)
+    boom, arm, bucket = my_lengths(design, q)
+    lib = cylinder_lengths(design, q)
+    np.testing.assert_allclose(lib[:, 0], boom, rtol=1e-13)
+    np.testing.assert_allclose(lib[:, 1], arm, rtol=1e-13)
+    # the library follows one assembly mode of the four-bar over the whole range
+    match = np.abs(bucket - lib[:, 2:3]) < 1e-12
+    assert match[:, 0].all() or match[:, 1].all()
+    side = 0 if match[:, 0].all() else 1
+    # Jacobian dL/dtheta by central differences of OUR lengths (h = 1e-6 rad: truncation
+    # ~h^2 L''' ~ 1e-12 m/rad, round-off eps L / h ~ 1e-10 m/rad)
+    h = 1e-6
+    jac = cylinder_jacobians(design, q)
+    for k in range(3):
+        dq = np.zeros(3)
+        dq[k] = h
+        plus, minus = my_lengths(design, q + dq), my_lengths(design, q - dq)
+        lp = plus[k] if k < 2 else plus[2][:, side]
+        lm = minus[k] if k < 2 else minus[2][:, side]
+        np.testing.assert_allclose(jac[:, k], (lp - lm) / (2 * h), rtol=0, atol=1e-8)
+
+
+def test_cylinder_directions_follow_the_jacobian_sign_over_the_whole_range(design):
+    r = joint_ranges(design)
+    q = np.stack([np.linspace(lo, hi, 201) for lo, hi in r], axis=1)
+    jac = cylinder_jacobians(design, q)
+    sign = sz.cylinder_directions(design)
+    for k in range(3):
+        assert np.all(np.sign(jac[:, k]) == sign[k]), JOINTS[k]
+    # and it is the sign of the change of OUR length across the range
+    lo_len, hi_len = my_lengths(design, r[:, 0]), my_lengths(design, r[:, 1])
+    assert np.sign(hi_len[0][0] - lo_len[0][0]) == sign[0]
+    assert np.sign(hi_len[1][0] - lo_len[1][0]) == sign[1]
+
+
+@pytest.mark.parametrize("case", sz.MOTION_CASES)
+def test_case_travels_every_joint_range_and_moves_each_cylinder_per_its_letter(design, motions, case):
+    r = joint_ranges(design)
+    m = motions[("free", case)]
+    T = design.duty.cycle_time_s
+    # every joint travels its whole range, all together over the cycle time (the end point is
+    # start + (end - start) * s(1): equal to the range end up to one rounding, hence 4 eps)
+    for k in range(3):
+        ends = sorted([m.q[0, k], m.q[-1, k]])
+        np.testing.assert_allclose(ends, r[k], rtol=4 * EPS)
+    np.testing.assert_allclose(m.time_s, np.linspace(0.0, T, design.duty.samples), rtol=0, atol=1e-15 * T)
+    # the quintic profile (Eqs 6.1-6.12) between those end points
+    s = quintic_s(m.time_s / T)
+    np.testing.assert_allclose(m.q, m.q[0] + (m.q[-1] - m.q[0]) * s[:, None], rtol=0, atol=1e-14)
+    # the cylinder length moves monotonically in the direction of the letter
+    length = cylinder_lengths(design, m.q)
+    for k, letter in enumerate(case):
+        step = np.diff(length[:, k])
+        if letter == "E":
+            assert np.all(step > 0), (case, JOINTS[k])
+            assert length[-1, k] > length[0, k]
+        else:
+            assert np.all(step < 0), (case, JOINTS[k])
+    # boom and arm also with OUR lengths (no library kinematics involved)
+    boom, arm, _ = my_lengths(design, m.q)
+    for k, mine in ((0, boom), (1, arm)):
+        assert np.all(np.diff(mine) * (1 if case[k] == "E" else -1) > 0), (case, JOINTS[k])
+    # the piston velocity has the sign of the letter
+    v = m.piston_velocity_m_s[1:-1]
+    for k, letter in enumerate(case):
+        assert np.all(v[:, k] * (1 if letter == "E" else -1) > 0)
+
+
+def test_case_endpoints_rejects_a_bad_case(design):
+    for bad in ("EE", "EEX", "EEEE", ""):
+        with pytest.raises(ValueError, match="three letters"):
+            sz.case_endpoints(design, bad)
+    # lower case is accepted and means the same
+    np.testing.assert_array_equal(sz.case_endpoints(design, "err")[0], sz.case_endpoints(design, "ERR")[0])
+
+
+@pytest.mark.parametrize("load", sz.LOADS)
+def test_err_and_ree_are_time_reverses(design, motions, load):
+    """q_ERR(t) = q_REE(T - t), qd flips sign, qdd is the same; the torque (M qdd + C(qd, qd) + g
+    + soil(q)) is even in qd, so tau_ERR(t) = tau_REE(T - t), and the peaks are equal."""
+    a, b = motions[(load, "ERR")], motions[(load, "REE")]
+    rev = slice(None, None, -1)
+    scale_q = np.abs(a.q).max()
+    np.testing.assert_allclose(a.q, b.q[rev], rtol=0, atol=1e-12 * scale_q)
+    np.testing.assert_allclose(a.qd, -b.qd[rev], rtol=0, atol=1e-12 * np.abs(a.qd).max())
+    np.testing.assert_allclose(a.qdd, b.qdd[rev], rtol=0, atol=1e-9 * np.abs(a.qdd).max())
+    for k in range(3):
+        scale = np.abs(a.torque_nm[:, k]).max()
+        np.testing.assert_allclose(a.torque_nm[:, k], b.torque_nm[rev, k], rtol=0, atol=1e-9 * scale)
+        peak_a, peak_b = np.abs(a.torque_nm[:, k]).max(), np.abs(b.torque_nm[:, k]).max()
+        assert abs(peak_a - peak_b) <= 1e-9 * peak_a
+
+
+def test_sweep_reports_equal_err_ree_peaks_and_my_peaks(design, motions, result):
+    by = {(r["load"], r["case"]): r for r in result.sweep}
+    assert set(by) == {(load, c) for load in sz.LOADS for c in sz.MOTION_CASES}
+    for j in JOINTS:
+        e, r = by[("free", "ERR")][f"{j}_peak_torque_Nm"], by[("free", "REE")][f"{j}_peak_torque_Nm"]
+        assert abs(e - r) <= 1e-9 * e
+    for key, row in by.items():
+        m = motions[key]
+        for i, j in enumerate(JOINTS):
+            assert row[f"{j}_peak_torque_Nm"] == pytest.approx(np.abs(m.torque_nm[:, i]).max(), rel=1e-12)
+            f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
+            assert row[f"{j}_peak_force_N"] == pytest.approx(np.abs(f).max(), rel=1e-12)
+        total = np.abs(m.torque_nm * m.qd).sum(axis=1)
+        assert row["peak_total_power_W"] == pytest.approx(total.max(), rel=1e-12)
+    # the critical case of each load is the one with the largest peak total power
+    for load in sz.LOADS:
+        rows = [r for r in result.sweep if r["load"] == load]
+        best = max(rows, key=lambda r: r["peak_total_power_W"])
+        assert [r["case"] for r in rows if r["critical"]] == [best["case"]]
+        assert result.critical[load] == best["case"]
+
+
+# --------------------------------------------------------------------------------------------
+# forces, pressures, flows
+# --------------------------------------------------------------------------------------------
+def test_force_is_torque_over_jacobian(motions):
+    m = motions[("digging", "EEE")]
+    f = m.force_n
+    np.testing.assert_allclose(m.jacobian_m_per_rad * f, m.torque_nm, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(f, m.torque_nm / m.jacobian_m_per_rad, rtol=1e-15, atol=0)
+    np.testing.assert_array_equal(sz.cylinder_forces_n(m.torque_nm, m.jacobian_m_per_rad), f)
+
+
+@pytest.mark.parametrize("key", [("free", "ERR"), ("free", "RER"), ("digging", "EEE")])
+def test_piston_velocity_is_the_time_derivative_of_the_cylinder_length(design, motions, key):
+    """Central differences in time of cylinder_lengths along the sampled trajectory."""
+    m = motions[key]
+    dt = m.time_s[1] - m.time_s[0]
+    length = cylinder_lengths(design, m.q)
+    fd = (length[2:] - length[:-2]) / (2 * dt)
+    v = m.piston_velocity_m_s[1:-1]
+    l3 = np.abs(np.diff(length, 3, axis=0)).max(axis=0) / dt**3  # estimate of max |L'''|
+    bound = 4 * (dt**2 / 6 * l3 + EPS * np.abs(length).max(axis=0) / dt)
+    err = np.abs(fd - v).max(axis=0)
+    assert np.all(err <= bound), (err, bound)
+    # the bound is tight: a small fraction of the velocity itself
+    assert np.all(bound < 1e-4 * np.abs(v).max(axis=0))
+    # piston velocity = Jacobian x joint rate (Eq 5.3), and the Jacobian is the library's
+    np.testing.assert_array_equal(m.piston_velocity_m_s, cylinder_jacobians(design, m.q) * m.qd)
+
+
+def test_pressure_drop_rules_on_exact_numbers():
+    d, rod = 0.05, 0.02
+    f = np.array([[1000.0], [0.0], [-1000.0]])
+    ap, aa = piston_area(d), annulus_area(d, rod)
+    np.testing.assert_allclose(sz.working_areas_m2(f, d, rod).ravel(), [ap, ap, aa], rtol=1e-15)
+    np.testing.assert_allclose(sz.working_areas_m2(f, d, rod, "full").ravel(), [ap, ap, ap], rtol=1e-15)
+    np.testing.assert_allclose(sz.pressure_drops_pa(f, d, rod).ravel(), [1000 / ap, 0.0, -1000 / aa], rtol=1e-14)
+    np.testing.assert_allclose(sz.pressure_drops_pa(f, d, rod, "full").ravel(), [1000 / ap, 0.0, -1000 / ap], rtol=1e-14)
+    np.testing.assert_allclose(sz.valve_drops_pa(14.5e6, np.array([3e6, -5e6, 0.0, -16e6])),
+                               [11.5e6, 9.5e6, 14.5e6, -1.5e6], rtol=1e-15)
+    v = np.array([0.1, 0.0, -0.1])
+    np.testing.assert_allclose(sz.cylinder_flows_m3_s(v, d, rod), [ap * 0.1, 0.0, -aa * 0.1], rtol=1e-15)
+    np.testing.assert_allclose(sz.cylinder_flows_m3_s(v, d, rod, "full"), [ap * 0.1, 0.0, -ap * 0.1], rtol=1e-15)
+
+
+@pytest.mark.parametrize("rule", sz.AREA_RULES)
+def test_timeseries_pressures_valve_drops_and_flows(design, motions, rule):
+    bores = np.array([0.0635, 0.05715, 0.0762])
+    rods = np.array([c.rod_m for c in design.cylinders])
+    ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
+    for key in [("free", "ERR"), ("digging", "EEE")]:
+        m = motions[key]
+        cols = sz.timeseries(design, m, bores, rule)
+        total = np.zeros(len(m.time_s))
+        signs = set()
+        for i, j in enumerate(JOINTS):
+            f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
+            ap, aa = piston_area(bores[i]), annulus_area(bores[i], rods[i])
+            area = np.full_like(f, ap) if rule == "full" else np.where(f >= 0, ap, aa)
+            dp = f / area
+            np.testing.assert_allclose(cols[f"{j}_cylinder_force_N"], f, rtol=1e-15)
+            np.testing.assert_allclose(cols[f"{j}_pressure_drop_Pa"], dp, rtol=1e-14)
+            np.testing.assert_allclose(cols[f"{j}_pressure_drop_full_area_Pa"], f / ap, rtol=1e-14)
+            np.testing.assert_allclose(cols[f"{j}_valve_drop_Pa"], ps - np.abs(dp), rtol=1e-14, atol=1e-14 * ps)
+            v = m.jacobian_m_per_rad[:, i] * m.qd[:, i]
+            filled = np.full_like(v, ap) if rule == "full" else np.where(v >= 0, ap, aa)
+            q = filled * v
+            np.testing.assert_allclose(cols[f"{j}_piston_velocity_m_s"], v, rtol=1e-15)
+            np.testing.assert_allclose(cols[f"{j}_flow_m3_s"], q, rtol=1e-14, atol=0)
+            total += np.abs(q)
+            signs.update(np.sign(f[1:-1]).tolist())
+        np.testing.assert_allclose(cols["total_flow_m3_s"], total, rtol=1e-13)
+        np.testing.assert_allclose(cols["pump_power_W"], ps * total / eta, rtol=1e-13)
+        assert {-1.0, 1.0} <= signs  # both the piston and the annulus branch are exercised
+
+
+def test_undersized_design_bores_give_negative_valve_drops_never_nan(design, motions):
+    """The reference design's own 63.5 mm bores do not hold the digging load of the bucket
+    cylinder: its valve drop goes negative; nothing downstream is NaN."""
+    cols = sz.timeseries(design, motions[("digging", "EEE")])
+    assert cols["bucket_valve_drop_Pa"].min() < 0
+    for name, arr in cols.items():
+        assert np.all(np.isfinite(arr)), name
+
+
+# --------------------------------------------------------------------------------------------
+# bores (Eq 6.29)
+# --------------------------------------------------------------------------------------------
+def test_envelope_peak_forces_match_my_rebuild(result, envelope_forces):
+    for i, j in enumerate(JOINTS):
+        push, pull = push_pull(envelope_forces[j])
+        row = result.cylinders[i]
+        assert row["cylinder"] == j
+        assert row["peak_push_force_N"] == pytest.approx(push, rel=1e-12)
+        assert row["peak_pull_force_N"] == pytest.approx(pull, rel=1e-12)
+        assert row["peak_force_N"] == pytest.approx(max(push, pull), rel=1e-12)
+
+
+def test_optimal_bore_puts_peak_pressure_on_supply_working_area_rule(design, result, envelope_forces):
+    ps = design.pump.supply_pressure_pa
+    for i, j in enumerate(JOINTS):
+        rod = getattr(design.cylinders, j).rod_m
+        f = envelope_forces[j]
+        push, pull = push_pull(f)
+        d = result.cylinders[i]["optimal_bore_mm"] * 1e-3
+        assert d > rod
+        # max(push / A_p, pull / A_annulus) at the optimum is the supply pressure (issue: 1e-6)
+        peak = max(push / piston_area(d), pull / annulus_area(d, rod))
+        assert peak == pytest.approx(ps, rel=1e-6)
+        # and the bore equals the closed form of Eq 6.29 with the working areas
+        assert d == pytest.approx(closed_form_bore(push, pull, rod, ps, "working"), rel=1e-9)
+        # any smaller bore is undersized, any larger oversized
+        assert my_peak_pressure(f, d * (1 - 1e-6), rod, "working") > ps
+        assert my_peak_pressure(f, d * (1 + 1e-6), rod, "working") < ps
+
+
+def test_optimal_bore_full_area_rule_is_the_closed_form(design, result, envelope_forces):
+    ps = design.pump.supply_pressure_pa
+    for i, j in enumerate(JOINTS):
+        f = envelope_forces[j]
+        d = result.cylinders[i]["optimal_bore_full_area_mm"] * 1e-3
+        assert np.abs(f).max() / piston_area(d) == pytest.approx(ps, rel=1e-6)
+        assert d == pytest.approx(math.sqrt(4 * np.abs(f).max() / (math.pi * ps)), rel=1e-9)
+        # the annulus rule never needs a smaller bore than the full-area rule
+        assert result.cylinders[i]["optimal_bore_mm"] >= result.cylinders[i]["optimal_bore_full_area_mm"] * (1 - 1e-12)
+
+
+def test_boom_pulls_hardest_so_the_annulus_rule_gives_a_larger_bore(result):
+    """Erratum 10: the boom's critical load is a pull; over the annulus it needs a bigger bore."""
+    boom = result.cylinders[0]
+    assert boom["peak_pull_force_N"] > boom["peak_push_force_N"]
+    assert boom["optimal_bore_mm"] > boom["optimal_bore_full_area_mm"] * 1.05
+
+
+@pytest.mark.parametrize("series", ["imperial", "iso3320"])
+def test_catalogue_bore_is_the_smallest_catalogue_entry_at_or_above_the_optimum(series):
+    design = load_design(overrides=[f"sizing.bore_catalogue={series}"]) if series != "imperial" else load_design()
+    res = sz.size_design(design)
+    sizes = read_catalogue("bores.csv", series)
+    for i, j in enumerate(JOINTS):
+        row = res.cylinders[i]
+        rod = getattr(design.cylinders, j).rod_m
+        expected = smallest_at_or_above(row["optimal_bore_mm"] * 1e-3, sizes, above=rod)
+        assert row["bore_catalogue"] == series
+        assert row["catalogue_bore_mm"] == pytest.approx(expected * 1e3, rel=1e-15)
+        assert row["catalogue_bore_in"] == pytest.approx(expected / 0.0254, rel=1e-12)
+        assert any(abs(row["catalogue_bore_mm"] - s * 1e3) < 1e-9 for s in sizes)
+        # at the catalogue bore the peak pressure (working rule) is within the supply
+        assert row["peak_pressure_at_catalogue_bore_Pa"] <= design.pump.supply_pressure_pa
+    if series == "iso3320":
+        assert [r["catalogue_bore_mm"] for r in res.cylinders] == pytest.approx([63.0, 80.0, 80.0])
+    else:
+        assert [r["catalogue_bore_in"] for r in res.cylinders] == pytest.approx([2.5, 2.75, 3.0])
+
+
+def test_peak_pressure_curve_is_monotone_and_crosses_the_supply_at_the_optimum(design, result, envelope_forces):
+    ps = design.pump.supply_pressure_pa
+    for i, j in enumerate(JOINTS):
+        rod = getattr(design.cylinders, j).rod_m
+        curve = result.bore_curves[j]
+        d, p, pf = curve["bore_m"], curve["peak_pressure_pa"], curve["peak_pressure_full_area_pa"]
+        assert np.all(np.diff(d) > 0)
+        assert np.all(np.diff(p) < 0) and np.all(np.diff(pf) < 0)
+        mine = np.array([my_peak_pressure(envelope_forces[j], x, rod, "working") for x in d])
+        np.testing.assert_allclose(p, mine, rtol=1e-12)
+        d_opt = result.cylinders[i]["optimal_bore_mm"] * 1e-3
+        assert d[0] < d_opt < d[-1]
+        assert np.all(p[d < d_opt] > ps) and np.all(p[d > d_opt] < ps)
+        # linear interpolation of the curve's crossing lands on the optimum to the grid's accuracy
+        k = np.searchsorted(d, d_opt)
+        d_cross = d[k - 1] + (ps - p[k - 1]) * (d[k] - d[k - 1]) / (p[k] - p[k - 1])
+        assert d_cross == pytest.approx(d_opt, rel=(d[k] - d[k - 1]) / d_opt)
+
+
+def test_optimal_bore_function_direct():
+    """optimal_bore_m on a hand-made force history against the closed form."""
+    f = np.array([0.0, 20e3, -30e3, 5e3])
+    rod, ps = 0.03, 10e6
+    expected = max(math.sqrt(4 * 20e3 / (math.pi * ps)), math.sqrt(4 * 30e3 / (math.pi * ps) + rod**2))
+    assert sz.optimal_bore_m(f, rod, ps) == pytest.approx(expected, rel=1e-12)
+    assert sz.optimal_bore_m(f, rod, ps, "full") == pytest.approx(math.sqrt(4 * 30e3 / (math.pi * ps)), rel=1e-12)
+    # only pushing, and the rod-sized piston already carries it: the bore is set by the rod (NaN)
+    assert math.isnan(sz.optimal_bore_m(np.array([0.0, 1.0]), rod, ps))
+
+
+# --------------------------------------------------------------------------------------------
+# valve ports (Eq 6.33)
+# --------------------------------------------------------------------------------------------
+def my_demand(design, motions, bores):
+    """Per cylinder, |Q| and dp_v over the sizing envelope with the given bores, computed here."""
+    ps = design.pump.supply_pressure_pa
+    out = {}
+    for i, j in enumerate(JOINTS):
+        rod = getattr(design.cylinders, j).rod_m
+        ap, aa = piston_area(bores[i]), annulus_area(bores[i], rod)
+        qs, dps = [], []
+        for k in sz.sized_cases(design):
+            m = motions[k]
+            f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
+            v = m.jacobian_m_per_rad[:, i] * m.qd[:, i]
+            qs.append(np.abs(np.where(v >= 0, ap, aa) * v))
+            dps.append(ps - np.abs(f / np.where(f >= 0, ap, aa)))
+        out[j] = (np.concatenate(qs), np.concatenate(dps))
+    return out
+
+
+def test_port_radius_is_the_smallest_under_the_characteristic_with_margin(design, result, motions):
+    cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
+    bores = [r["catalogue_bore_mm"] * 1e-3 for r in result.cylinders]
+    demand = my_demand(design, motions, bores)
+    ports = read_catalogue("ports.csv", design.sizing.port_catalogue)
+
+    def worst(q, dpv, r):
+        qv = cd * math.pi * r**2 * np.sqrt(2 * dpv / rho)
+        return float(np.max(q / ((1 - margin) * qv)))
+
+    for i, j in enumerate(JOINTS):
+        q, dpv = demand[j]
+        assert dpv.min() > 0  # sized (catalogue) bores always leave pressure across the valve
+        r_opt = result.cylinders[i]["optimal_port_radius_mm"] * 1e-3
+        assert worst(q, dpv, r_opt) == pytest.approx(1.0, rel=1e-9)
+        assert worst(q, dpv, r_opt * (1 - 1e-6)) > 1.0  # a hair smaller: some sample exceeds
+        assert worst(q, dpv, r_opt * (1 + 1e-6)) < 1.0
+        assert result.cylinders[i]["peak_flow_m3_s"] == pytest.approx(q.max(), rel=1e-12)
+        d_port = smallest_at_or_above(2 * r_opt, ports)
+        assert result.cylinders[i]["catalogue_port_diameter_mm"] == pytest.approx(d_port * 1e3, rel=1e-15)
+        assert result.cylinders[i]["catalogue_port_diameter_in"] == pytest.approx(d_port / 0.0254, rel=1e-12)
+        # the plotted characteristic of the optimal port is Eq 6.33
+        vc = result.valve_curves[j]
+        np.testing.assert_allclose(vc["characteristic_optimal_m3_s"],
+                                   cd * math.pi * r_opt**2 * np.sqrt(2 * vc["characteristic_drop_pa"] / rho), rtol=1e-13)
+    # the thesis's answer, 1/8 in, is what the catalogue gives for all three
+    assert [r["catalogue_port_diameter_in"] for r in result.cylinders] == pytest.approx([0.125] * 3)
+
+
+def test_valve_required_area_has_no_answer_without_pressure():
+    assert sz.valve_required_area_m2(np.array([1e-4]), np.array([0.0]), 0.61, 850.0) == math.inf
+    assert sz.valve_required_area_m2(np.array([0.0, 1e-4]), np.array([-1.0, 1e6]), 0.61, 850.0) == pytest.approx(
+        1e-4 / (0.61 * math.sqrt(2e6 / 850.0)), rel=1e-14)
+
+
+# --------------------------------------------------------------------------------------------
+# pump flow
+# --------------------------------------------------------------------------------------------
+def test_pump_peak_flow_with_the_catalogue_bores(design, result, motions):
+    bores = [r["catalogue_bore_mm"] * 1e-3 for r in result.cylinders]
+    rods = [c.rod_m for c in design.cylinders]
+    peak, where = 0.0, None
+    for k in sz.sized_cases(design):
+        m = motions[k]
+        v = m.jacobian_m_per_rad * m.qd
+        total = sum(np.abs(np.where(v[:, i] >= 0, piston_area(bores[i]), annulus_area(bores[i], rods[i])) * v[:, i])
+                    for i in range(3))
+        if total.max() > peak:
+            peak, where = float(total.max()), k
+    assert result.pump["peak_flow_m3_s"] == pytest.approx(peak, rel=1e-12)
+    assert (result.pump["critical_load"], result.pump["critical_case"]) == where
+    assert result.pump["pump_flow_margin"] == pytest.approx(1 - peak / design.pump.max_flow_m3_s, rel=1e-12)
+    assert design.pump.max_flow_m3_s == pytest.approx(65.0 / 60000.0, rel=1e-15)  # Table 4.2, 65 L/min
+    assert not any(f["kind"] == "pump-flow" for f in result.flags)  # 45.5 L/min < 65 L/min
+
+
+# --------------------------------------------------------------------------------------------
+# buckling
+# --------------------------------------------------------------------------------------------
+def test_euler_buckling_at_full_extension(design, result, envelope_forces):
+    e = RAW["sizing"]["rod_elastic_modulus_gpa"] * 1e9
+    sf = RAW["sizing"]["buckling_safety_factor"]
+    flagged = {f["cylinder"] for f in result.flags if f["kind"] == "buckling"}
+    for i, j in enumerate(JOINTS):
+        c = RAW["cylinders"][j]
+        length = 1e-3 * (c["bracket_head_mm"] + c["end_cap_head_mm"] + c["barrel_length_mm"] + c["end_cap_rod_mm"]
+                         + c["bracket_rod_mm"] + c["stroke_mm"])
+        rod = c["rod_mm"] * 1e-3
+        p_cr = math.pi**2 * e * (math.pi * rod**4 / 64) / length**2
+        push, _ = push_pull(envelope_forces[j])
+        row = result.cylinders[i]
+        assert row["buckling_load_N"] == pytest.approx(p_cr, rel=1e-12)
+        assert row["buckling_factor"] == pytest.approx(p_cr / push, rel=1e-12)
+        assert (j in flagged) == (p_cr / push < sf)
+    assert flagged == {"arm", "bucket"}  # boom 6.8, arm 2.6, bucket 1.5 against 3.5
+    # the flags follow the safety factor
+    low = sz.size_design(load_design(overrides=["sizing.buckling_safety_factor=1.2"]))
+    assert not any(f["kind"] == "buckling" for f in low.flags)
+    high = sz.size_design(load_design(overrides=["sizing.buckling_safety_factor=7"]))
+    assert {f["cylinder"] for f in high.flags if f["kind"] == "buckling"} == set(JOINTS)
+
+
+# --------------------------------------------------------------------------------------------
+# check_design (the CI gate)
+# --------------------------------------------------------------------------------------------
+BIG = ([f"cylinders.{j}.bore_mm=101.6" for j in JOINTS] + [f"cylinders.{j}.rod_mm=40" for j in JOINTS]
+       + ["pump.max_flow_l_min=500", "valves.max_flow_l_min=500"])
+
+
+def _check_rows_consistent(chk):
+    for row in chk.limits:
+        assert set(row) >= {"name", "value", "limit", "unit", "margin", "passed", "message"}
+        if row["value"] is None:
+            assert row["passed"] is False and row["margin"] is None
+            continue
+        if "buckling" in row["name"]:
+            assert row["margin"] == pytest.approx((row["value"] - row["limit"]) / row["limit"], rel=1e-12)
+            assert row["passed"] == (row["value"] >= row["limit"])
+        else:
+            assert row["margin"] == pytest.approx((row["limit"] - row["value"]) / row["limit"], rel=1e-12, abs=1e-15)
+            assert row["passed"] == (row["value"] <= row["limit"])
+    assert chk.passed == all(r["passed"] for r in chk.limits)
+    assert chk.failed == [r for r in chk.limits if not r["passed"]]
+    json.dumps(chk.to_dict(), allow_nan=False)
+
+
+def test_check_design_passes_a_generous_design_with_values_i_recompute():
+    design = load_design(overrides=["engine.rated_power_hp=1000", *BIG])
+    chk = sz.check_design(design)
+    _check_rows_consistent(chk)
+    assert chk.passed and chk.failed == []
+    rows = {r["name"]: r for r in chk.limits}
+    # recompute the values the gate compares, with the design's own bores
+    ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
+    ms = [sz.case_motion(design, c, load) for load, c in sz.sized_cases(design)]
+    pump_power, total_flow = 0.0, 0.0
+    for i, j in enumerate(JOINTS):
+        cyl = getattr(design.cylinders, j)
+        ap, aa = piston_area(cyl.bore_m), annulus_area(cyl.bore_m, cyl.rod_m)
+        f = np.concatenate([m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i] for m in ms])
+        assert rows[f"{j} cylinder pressure"]["value"] == pytest.approx(
+            np.abs(f / np.where(f >= 0, ap, aa)).max() * 1e-6, rel=1e-12)
+        length = cyl.closed_length_m + cyl.stroke_m
+        p_cr = math.pi**2 * design.sizing.rod_elastic_modulus_pa * math.pi * cyl.rod_m**4 / 64 / length**2
+        assert rows[f"{j} rod buckling factor"]["value"] == pytest.approx(p_cr / f.max(), rel=1e-12)
+    for m in ms:
+        v = m.jacobian_m_per_rad * m.qd
+        tot = sum(np.abs(np.where(v[:, i] >= 0, piston_area(c.bore_m), annulus_area(c.bore_m, c.rod_m)) * v[:, i])
+                  for i, c in enumerate(design.cylinders))
+        total_flow = max(total_flow, tot.max())
+        pump_power = max(pump_power, (ps * tot / eta).max())
+    assert rows["pump flow"]["value"] == pytest.approx(total_flow * 6e4, rel=1e-12)
+    assert rows["engine power (hydraulic basis)"]["value"] == pytest.approx(pump_power * 1e-3, rel=1e-12)
+    assert rows["engine power (hydraulic basis)"]["limit"] == pytest.approx(1000 * 745.699872e-3, rel=1e-12)
+    # the port rows: smallest area that passes the demand with the margin (Eq 6.33), against the
+    # design's port, recomputed from the design's own bores
+    cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
+    demand = my_demand(design, {k: m for k, m in zip(sz.sized_cases(design), ms)},
+                       [c.bore_m for c in design.cylinders])
+    for j in JOINTS:
+        q, dpv = demand[j]
+        assert dpv.min() > 0
+        need = np.max(q / ((1 - margin) * cd * np.sqrt(2 * dpv / rho)))
+        port = rows[f"{j} valve port area"]
+        assert port["value"] == pytest.approx(need * 1e6, rel=1e-12)
+        assert port["limit"] == pytest.approx(math.pi * design.valves.port_radius_m**2 * 1e6, rel=1e-12)
+
+
+def test_check_design_fails_on_engine_power_only():
+    design = load_design(overrides=["engine.rated_power_hp=0.5", *BIG])
+    chk = sz.check_design(design)
+    _check_rows_consistent(chk)
+    assert not chk.passed
+    assert [r["name"] for r in chk.failed] == ["engine power (hydraulic basis)"]
+    row = chk.failed[0]
+    assert "engine power" in row["name"] and row["margin"] < 0 and "exceeds" in row["message"]
+    assert row["limit"] == pytest.approx(0.5 * 745.699872e-3, rel=1e-12)
+
+
+def test_check_design_on_the_reference_design_flags_the_undersized_cylinders(design):
+    """The reference design keeps its 63.5 mm bores: arm and bucket need more than 14.5 MPa (no
+    pressure left across their valves: the port row has no value, never NaN)."""
+    chk = sz.check_design(design)
+    _check_rows_consistent(chk)
+    rows = {r["name"]: r for r in chk.limits}
+    for j in ("arm", "bucket"):
+        assert rows[f"{j} cylinder pressure"]["passed"] is False
+        assert rows[f"{j} valve port area"]["value"] is None
+        assert "no pressure is left" in rows[f"{j} valve port area"]["message"]
+    assert rows["boom cylinder pressure"]["passed"] is True
+
+
+# --------------------------------------------------------------------------------------------
+# designs that cannot be sized
+# --------------------------------------------------------------------------------------------
+def test_supply_pressure_too_low_for_any_catalogue_bore_is_a_clear_sizing_error(envelope_forces):
+    design = load_design(overrides=["pump.supply_pressure_mpa=0.5", "pump.max_pressure_mpa=17"])
+    with pytest.raises(sz.SizingError) as info:
+        sz.size_design(design)
+    err = info.value
+    assert isinstance(err, DesignError)
+    assert err.key == "pump.supply_pressure_mpa"
+    msg = str(err)
+    assert "\n" not in msg and "boom" in msg and "raise the supply pressure" in msg
+    # the bore it names is the closed form at 0.5 MPa, larger than the largest imperial bore
+    push, pull = push_pull(envelope_forces["boom"])
+    need = closed_form_bore(push, pull, design.cylinders.boom.rod_m, 0.5e6, "working")
+    assert need > max(read_catalogue("bores.csv", "imperial"))
+    assert f"{need * 1e3:.1f} mm" in msg
+
+
+def test_engine_too_small_for_any_cycle_time_is_a_clear_sizing_error():
+    with pytest.raises(sz.SizingError) as info:
+        sz.size_design(load_design(overrides=["engine.rated_power_hp=0.0001"]))
+    assert info.value.key == "engine.rated_power_hp"
+
+
+def test_bad_rule_or_basis_is_a_design_error(design):
+    with pytest.raises(DesignError) as info:
+        sz.size_design(design, area_rule="half")
+    assert info.value.key == "sizing.pressure_area_rule"
+    with pytest.raises(DesignError) as info:
+        sz.size_design(design, basis="thermal")
+    assert info.value.key == "sizing.power_basis"
+
+
+@pytest.mark.xfail(strict=True, reason="BUG round_up accepts a catalogue bore up to 1e-12 below the optimum, "
+                                       "so size_design flags its own catalogue choice as undersized")
+def test_catalogue_bore_is_never_below_the_optimum_when_they_nearly_coincide(envelope_forces):
+    """Choose p_s so that the bucket's optimum lies 1e-13 above the 3 in (76.2 mm) bore."""
+    push, _ = push_pull(envelope_forces["bucket"])
+    ps = push / piston_area(0.0762) * (1 - 2e-13)
+    res = sz.size_design(load_design(overrides=[f"pump.supply_pressure_mpa={ps / 1e6!r}"]))
+    row = res.cylinders[2]
+    assert row["optimal_bore_mm"] > 76.2
+    assert row["catalogue_bore_mm"] >= row["optimal_bore_mm"]
+    assert not any(f["kind"] == "undersized" for f in res.flags)
+
+
+# --------------------------------------------------------------------------------------------
+# thesis comparison and serialisation
+# --------------------------------------------------------------------------------------------
+def test_thesis_comparison_rows(design, result):
+    rows = sz.thesis_comparison(design, result)
+    keys = {"quantity", "unit", "thesis", "tool", "relative_difference", "reason"}
+    for r in rows:
+        assert set(r) == keys, r
+        assert isinstance(r["reason"], str) and r["reason"]
+        if r["relative_difference"] is not None:
+            assert r["relative_difference"] == pytest.approx((r["tool"] - r["thesis"]) / abs(r["thesis"]), rel=1e-12)
+            assert (r["reason"] == "agrees") == (abs(r["relative_difference"]) <= 1e-3)
+    by = {r["quantity"].split(" (")[0]: r for r in rows}
+    sigma, rho, phi = (math.radians(RAW["soil"][k]) for k in ("soil_tool_friction_deg", "rake_angle_deg",
+                                                                 "internal_friction_deg"))
+    alpha_c = 0.5 * (math.pi - sigma - math.asin(math.sin(sigma) * math.sin(rho)))  # Eq 3.38
+    a = by["critical cutting angle alpha_c"]
+    assert a["tool"] == pytest.approx(math.degrees(alpha_c), rel=1e-12)
+    assert a["tool"] == pytest.approx(73.0, abs=0.01) and a["reason"] == "agrees"
+    b = math.radians(38.0)
+    cot = lambda x: 1 / math.tan(x)  # noqa: E731
+    nc = (1 + cot(b) * cot(b + phi)) / (math.cos(rho + sigma) + math.sin(rho + sigma) * cot(b + phi))  # Eq 3.36
+    n = by["N_c at beta = 38 deg"]
+    assert n["tool"] == pytest.approx(nc, rel=1e-12)
+    assert n["tool"] == pytest.approx(1.8481, abs=1e-4) and n["reason"] == "agrees"
+    err = next(r for r in rows if r["quantity"].startswith("ERR vs REE"))
+    assert err["tool"] <= 1e-9
+    # the comparison takes the bores straight from the result
+    bore_rows = [r for r in rows if r["quantity"].startswith("optimal boom bore")]
+    assert {r["tool"] for r in bore_rows} == {result.cylinders[0]["optimal_bore_mm"],
+                                              result.cylinders[0]["optimal_bore_full_area_mm"]}
+
+
+def test_to_dict_is_strict_json(design, result):
+    full = dataclasses.replace(result, thesis_comparison=sz.thesis_comparison(design, result))
+    text = json.dumps(full.to_dict(), allow_nan=False)
+    back = json.loads(text)
+    assert back["cylinders"][0]["optimal_bore_mm"] == pytest.approx(result.cylinders[0]["optimal_bore_mm"], rel=1e-15)
+    assert len(back["thesis_comparison"]) == len(full.thesis_comparison) > 20
+    for variant in (sz.size_design(design, area_rule="full"), sz.size_design(design, basis="mechanical")):
+        json.dumps(variant.to_dict(), allow_nan=False)
+
+
+@pytest.mark.xfail(strict=True, reason="BUG to_dict() carries NaN (optimal_bore_mm of a rod-limited cylinder): "
+                                       "not JSON-able although SizingResult promises it")
+def test_to_dict_is_strict_json_for_a_rod_limited_cylinder():
+    """A light digging force: the boom cylinder never pulls and the rod-sized piston carries its push."""
+    res = sz.size_design(load_design(overrides=["soil.critical_force_kn=0.001"]))
+    assert any(f["kind"] == "rod-limited" and f["cylinder"] == "boom" for f in res.flags)
+    json.dumps(res.to_dict(), allow_nan=False)
