@@ -62,7 +62,7 @@ def catalogue(name: str, series: str) -> np.ndarray:
 
 def round_up(value_m: float, sizes_m: np.ndarray, above_m: float = 0.0):
     """Smallest catalogue size >= value (and > above); None when the catalogue has none."""
-    ok = sizes_m[(sizes_m >= value_m * (1 - 1e-12)) & (sizes_m > above_m)]
+    ok = sizes_m[(sizes_m >= value_m) & (sizes_m > above_m)]
     return float(ok[0]) if ok.size else None
 
 
@@ -374,6 +374,21 @@ def minimum_cycle_time_s(model: PowerModel, rated_power_w: float, basis: str, bo
 # ----------------------------------------------------------------------------- results
 
 
+def json_safe(obj):
+    """Replace non-finite floats (NaN: not applicable; inf: unbounded) by None, recursively, for strict JSON."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
 def _flag(kind, message, cylinder="", case="", load="", time_s=None):
     return {"kind": kind, "cylinder": cylinder, "case": case, "load": load,
             "time_s": None if time_s is None else float(time_s), "message": message}
@@ -426,14 +441,15 @@ class SizingResult:
         return {row["basis"]: row for row in self.power}
 
     def to_dict(self) -> dict:
-        return {
+        """JSON-able (strict: NaN and infinity become None)."""
+        return json_safe({
             "design": self.design_name, "cycle_time_s": self.cycle_time_s,
             "initial_cycle_time_s": self.initial_cycle_time_s, "area_rule": self.area_rule,
             "basis": self.basis, "supply_pressure_Pa": self.supply_pressure_pa,
             "sweep": self.sweep, "cylinders": self.cylinders, "power": self.power, "pump": self.pump,
             "critical": self.critical, "soil": self.soil, "flags": self.flags,
             "thesis_comparison": self.thesis_comparison,
-        }
+        })
 
 
 def _critical(rows, key):
@@ -622,8 +638,9 @@ class CheckResult:
         return [row for row in self.limits if not row["passed"]]
 
     def to_dict(self) -> dict:
-        return {"design": self.design_name, "basis": self.basis, "cycle_time_s": self.cycle_time_s,
-                "passed": self.passed, "limits": self.limits}
+        """JSON-able (strict: NaN and infinity become None)."""
+        return json_safe({"design": self.design_name, "basis": self.basis, "cycle_time_s": self.cycle_time_s,
+                          "passed": self.passed, "limits": self.limits})
 
 
 def _limit(name, value, limit, unit, higher_is_worse=True, scale=1.0):

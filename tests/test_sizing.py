@@ -701,8 +701,6 @@ def test_bad_rule_or_basis_is_a_design_error(design):
     assert info.value.key == "sizing.power_basis"
 
 
-@pytest.mark.xfail(strict=True, reason="BUG round_up accepts a catalogue bore up to 1e-12 below the optimum, "
-                                       "so size_design flags its own catalogue choice as undersized")
 def test_catalogue_bore_is_never_below_the_optimum_when_they_nearly_coincide(envelope_forces):
     """Choose p_s so that the bucket's optimum lies 1e-13 above the 3 in (76.2 mm) bore."""
     push, _ = push_pull(envelope_forces["bucket"])
@@ -757,8 +755,6 @@ def test_to_dict_is_strict_json(design, result):
         json.dumps(variant.to_dict(), allow_nan=False)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG to_dict() carries NaN (optimal_bore_mm of a rod-limited cylinder): "
-                                       "not JSON-able although SizingResult promises it")
 def test_to_dict_is_strict_json_for_a_rod_limited_cylinder():
     """A light digging force: the boom cylinder never pulls and the rod-sized piston carries its push."""
     res = sz.size_design(load_design(overrides=["soil.critical_force_kn=0.001"]))
