@@ -1,0 +1,311 @@
+"""The report folder (issue 4): files, CSV contract, PNGs, summaries, atomic writing, committed report.
+
+One full report of the bundled design is generated per test module and shared; the tests of the
+writing mechanics (interruption, refusal, replacement) run with a reduced plot list to stay fast.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import excavator_sizing as es
+from excavator_sizing import report, sizing
+from excavator_sizing.design import REFERENCE_DESIGN
+
+REPO = Path(__file__).resolve().parent.parent
+COMMITTED = REPO / "reports" / "jkuat-backhoe"
+TABLES = ("sweep.csv", "sizing.csv", "power.csv", "thesis_comparison.csv", "soil.csv", "limits.csv", "flags.csv")
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def design():
+    return es.load_design()
+
+
+@pytest.fixture(scope="module")
+def sized(design):
+    return sizing.size_design(design)
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory, design, sized):
+    """One full report of the bundled design (every plot), shared by the module."""
+    out = tmp_path_factory.mktemp("report") / "jkuat-backhoe"
+    report.write_report(design, sized, out)
+    return out
+
+
+def _tree(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _expected_files(design) -> set[str]:
+    names = {report.MARKER, "summary.json", "summary.md", *TABLES}
+    names |= {f"timeseries/{load}-{case}.csv" for load in sizing.LOADS for case in sizing.MOTION_CASES}
+    names |= {f"plots/{p[0]}" for p in report.PLOTS}
+    return names
+
+
+# ----------------------------------------------------------------------------- files and CSV contract
+
+
+def test_every_report_file_exists(generated, design):
+    present = set(_tree(generated))
+    missing = _expected_files(design) - present
+    assert not missing, f"missing report files: {sorted(missing)}"
+    assert (generated / report.MARKER).is_file()
+    assert json.loads((generated / report.MARKER).read_text())["tool"] == "excavator-size"
+
+
+def test_timeseries_have_the_contract_columns_and_finite_values(generated, design):
+    for load in sizing.LOADS:
+        for case in sizing.MOTION_CASES:
+            path = generated / "timeseries" / f"{load}-{case}.csv"
+            df = pd.read_csv(path)  # no options: plain CSV
+            assert list(df.columns[: len(report.TIMESERIES_COLUMNS)]) == list(report.TIMESERIES_COLUMNS), path.name
+            assert len(df) == design.duty.samples
+            assert all(pd.api.types.is_numeric_dtype(df[c]) for c in df.columns), f"{path.name}: non-numeric column"
+            assert np.isfinite(df.to_numpy(dtype=float)).all(), f"{path.name}: non-finite values"
+            t = df["time_s"].to_numpy()
+            assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+
+
+def test_timeseries_are_the_sizing_numbers_exactly(generated, sized):
+    """Full precision: every cell reads back to the very double the sizing computed."""
+    cols = sized.timeseries[("digging", design_case(sized))]
+    df = pd.read_csv(generated / "timeseries" / f"digging-{design_case(sized)}.csv")
+    for c in report.TIMESERIES_COLUMNS:
+        np.testing.assert_array_equal(df[c].to_numpy(), np.asarray(cols[c], float), err_msg=c)
+
+
+def design_case(sized):
+    return next(iter(k for k in sized.timeseries if k[0] == "digging"))[1]
+
+
+def test_summary_tables_parse_with_the_required_columns(generated):
+    sweep = pd.read_csv(generated / "sweep.csv")
+    assert len(sweep) == len(sizing.MOTION_CASES) * len(sizing.LOADS)
+    for c in ("case", "load", "boom_peak_torque_Nm", "arm_peak_torque_Nm", "bucket_peak_torque_Nm",
+              "peak_total_power_W", "peak_pump_power_W", "critical"):
+        assert c in sweep.columns, c
+    assert pd.api.types.is_bool_dtype(sweep["critical"])
+    assert set(sweep["case"]) == set(sizing.MOTION_CASES) and set(sweep["load"]) == set(sizing.LOADS)
+    assert sweep.groupby("load")["critical"].sum().to_dict() == {"digging": 1, "free": 1}
+
+    sz = pd.read_csv(generated / "sizing.csv")
+    assert list(sz["cylinder"]) == list(es.design.JOINTS)
+    for c in ("peak_force_N", "optimal_bore_mm", "catalogue_bore_mm", "catalogue_bore_in", "optimal_port_radius_mm",
+              "buckling_factor"):
+        assert c in sz.columns and np.isfinite(sz[c]).all(), c
+
+    pw = pd.read_csv(generated / "power.csv")
+    assert set(pw["basis"]) == {"hydraulic", "mechanical"}
+    for c in ("peak_power_W", "engine_rated_W", "margin", "minimum_cycle_time_s"):
+        assert c in pw.columns and np.isfinite(pw[c]).all(), c
+
+    tc = pd.read_csv(generated / "thesis_comparison.csv")
+    assert list(tc.columns[:6]) == ["quantity", "unit", "thesis", "tool", "relative_difference", "reason"]
+    assert len(tc) >= 10 and np.isfinite(tc["thesis"]).all()
+
+    soil = pd.read_csv(generated / "soil.csv")
+    for c in ("beta_rad", "N_w", "N_c", "N_q"):
+        assert c in soil.columns and np.isfinite(soil[c]).all(), c
+
+    limits = pd.read_csv(generated / "limits.csv")
+    assert {"name", "value", "limit", "unit", "margin", "passed"} <= set(limits.columns)
+
+
+def test_csv_files_are_plain_utf8_without_index_or_units(generated):
+    for path in [generated / t for t in TABLES] + sorted((generated / "timeseries").glob("*.csv")):
+        raw = path.read_bytes()
+        text = raw.decode("utf-8")  # UTF-8
+        assert not raw.startswith(b"\xef\xbb\xbf"), f"{path.name}: BOM"
+        assert "\r" not in text, f"{path.name}: CR line ends"
+        header = text.split("\n", 1)[0].split(",")
+        assert header[0] and not header[0].startswith("Unnamed"), f"{path.name}: index column"
+        df = pd.read_csv(path)
+        for c in df.columns:
+            if c.endswith(("_N", "_Nm", "_W", "_Pa", "_m3_s", "_mm", "_in", "_s", "_rad")) and c not in ("unit",):
+                assert pd.api.types.is_numeric_dtype(df[c]), f"{path.name}:{c} holds text (units in cells?)"
+
+
+# ----------------------------------------------------------------------------- plots
+
+
+def test_pngs_are_valid_and_not_blank(generated):
+    from PIL import Image
+
+    pngs = sorted((generated / "plots").glob("*.png"))
+    assert len(pngs) >= len(report.PLOTS)
+    for p in pngs:
+        assert p.read_bytes()[:8] == PNG_SIGNATURE, p.name
+        with Image.open(p) as im:
+            im.verify()
+        with Image.open(p) as im:
+            w, h = im.size
+            assert w >= 500 and h >= 350, f"{p.name}: {w}x{h}"
+            px = np.asarray(im.convert("L"), dtype=float)
+        assert px.std() > 10.0, f"{p.name} looks blank (pixel std {px.std():.1f})"
+        assert (px < 128).mean() > 0.005, f"{p.name}: almost nothing drawn"
+
+
+def test_one_plot_per_thesis_figure():
+    figs = {f.strip() for p in report.PLOTS for f in p[2].split(",")}
+    for needed in ("3.9", "6.4", "6.5", "6.6", "6.9", "6.10", "6.11", "6.12", "6.13", "6.14", "6.15", "6.16", "6.17",
+                   "6.18", "6.19", "6.20", "6.21", "6.22", "6.23", "6.24", "6.25", "6.26"):
+        assert needed in figs, needed
+    assert any(p[0] == "arm-poses.png" for p in report.PLOTS)
+
+
+# ----------------------------------------------------------------------------- summaries
+
+
+def test_summary_json(generated, design, sized):
+    s = json.loads((generated / "summary.json").read_text(encoding="utf-8"))
+    check = sizing.check_design(design)
+    assert s["verdict"] == ("pass" if check.passed else "fail")
+    assert s["tool"] == {"name": "excavator-size", "version": es.__version__}
+    assert s["design"]["sha256"] == hashlib.sha256(REFERENCE_DESIGN.read_bytes()).hexdigest()
+    assert s["design"]["name"] == "jkuat-backhoe"
+    assert s["assumptions"] == list(design.assumptions) and s["assumptions"]
+    assert [c["cylinder"] for c in s["sizes"]] == list(es.design.JOINTS)
+    assert set(s["margins"]) == {row["name"] for row in check.limits}
+    assert isinstance(s["flags"], list)
+    assert set(s["files"]) == _expected_files(design) - {report.MARKER}
+
+
+def test_summary_md_embeds_every_plot_and_the_departures(generated):
+    md = (generated / "summary.md").read_text(encoding="utf-8")
+    for p in report.PLOTS:
+        assert f"(plots/{p[0]})" in md, p[0]
+    assert "## Comparison with the thesis" in md and "| quantity |" in md
+    low = md.lower()
+    for phrase in ("four-bar", "annulus", "dead volume", "hydraulic power basis"):
+        assert phrase in low, phrase
+
+
+# ----------------------------------------------------------------------------- committed report
+
+
+def _compare_csv(committed: Path, fresh: Path):
+    a = pd.read_csv(committed)
+    b = pd.read_csv(fresh)
+    assert list(a.columns) == list(b.columns), f"{committed.name}: columns changed"
+    assert a.shape == b.shape, f"{committed.name}: shape {a.shape} -> {b.shape}"
+    for c in a.columns:
+        x, y = a[c], b[c]
+        numeric = pd.api.types.is_numeric_dtype
+        if numeric(x) and numeric(y) and not pd.api.types.is_bool_dtype(x):
+            np.testing.assert_allclose(x.to_numpy(float), y.to_numpy(float), rtol=1e-9, atol=1e-12,
+                                       equal_nan=True, err_msg=f"{committed.name}:{c}")
+        else:
+            assert x.fillna("").astype(str).tolist() == y.fillna("").astype(str).tolist(), f"{committed.name}:{c}"
+
+
+def test_committed_report_matches_the_code(generated):
+    """reports/jkuat-backhoe is what `excavator-size report` writes now (regenerate it if this fails)."""
+    assert COMMITTED.is_dir(), "reports/jkuat-backhoe is missing: run `excavator-size report` in the repository"
+    committed = {p.relative_to(COMMITTED).as_posix() for p in COMMITTED.rglob("*.csv")}
+    fresh = {p.relative_to(generated).as_posix() for p in generated.rglob("*.csv")}
+    assert committed == fresh, "the committed report's CSV files differ from the fresh report's"
+    for name in sorted(fresh):
+        _compare_csv(COMMITTED / name, generated / name)
+    assert {p.name for p in (COMMITTED / "plots").glob("*.png")} == {p.name for p in (generated / "plots").glob("*.png")}
+    assert (COMMITTED / report.MARKER).is_file()
+
+
+# ----------------------------------------------------------------------------- atomic writing
+
+
+@pytest.fixture
+def small_plots(monkeypatch):
+    """Three plots (the soil curve, the bore curves, the arm), so that the writing mechanics run quickly."""
+    keep = [p for p in report.PLOTS if p[3] in ("plot_soil", "plot_bore_curves", "plot_arm")]
+    assert [p[3] for p in keep] == ["plot_soil", "plot_bore_curves", "plot_arm"]
+    monkeypatch.setattr(report, "PLOTS", tuple(keep))
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+@pytest.mark.parametrize("exc", [RuntimeError, KeyboardInterrupt])
+def test_interrupted_report_leaves_the_previous_one_intact(tmp_path, generated, design, sized, monkeypatch, jobs, exc,
+                                                           small_plots):
+    """A plot raising mid-report (after the tables and the first plot are written) changes nothing."""
+    target = tmp_path / "jkuat-backhoe"
+    shutil.copytree(generated, target)
+    before = _tree(target)
+    monkeypatch.setenv("EXCAVATOR_SIZE_JOBS", jobs)
+
+    def broken(data, path):
+        raise exc("interrupted while drawing")
+
+    monkeypatch.setattr(report, "plot_bore_curves", broken)
+    with pytest.raises(exc):
+        report.write_report(design, sized, target)
+    assert _tree(target) == before, "the previous report was modified"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["jkuat-backhoe"], "a temporary folder was left behind"
+
+
+def test_interrupted_first_report_leaves_nothing(tmp_path, design, sized, monkeypatch, small_plots):
+    monkeypatch.setattr(report, "plot_soil", lambda data, path: (_ for _ in ()).throw(RuntimeError("boom")))
+    with pytest.raises(RuntimeError):
+        report.write_report(design, sized, tmp_path / "new")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_rewriting_a_report_replaces_it_whole(tmp_path, design, sized, small_plots):
+    target = tmp_path / "r"
+    report.write_report(design, sized, target)
+    (target / "stale.txt").write_text("left from an older version")
+    report.write_report(design, sized, target)
+    assert not (target / "stale.txt").exists()
+    assert (target / report.MARKER).is_file() and (target / "summary.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_refuses_a_folder_that_is_not_a_report(tmp_path, design, sized, small_plots):
+    foreign = tmp_path / "thesis-work"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    with pytest.raises(report.ReportError, match="not an excavator-size report"):
+        report.write_report(design, sized, foreign)
+    assert [p.name for p in foreign.iterdir()] == ["notes.txt"]
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    with pytest.raises(report.ReportError, match="not a folder"):
+        report.write_report(design, sized, a_file)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "thesis-work"]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    report.write_report(design, sized, empty)  # an empty folder is fine
+    assert (empty / report.MARKER).is_file()
+
+
+# ----------------------------------------------------------------------------- helpers and imports
+
+
+def test_csv_cells_are_repr_exact():
+    values = [0.1, 1 / 3, -2.5e-17, 123456789.123, 0.0]
+    text = report.columns_to_csv({"x": np.array(values)})
+    assert [float(v) for v in text.split("\n")[1:-1]] == values
+    assert report.rows_to_csv([{"a": 1 / 3, "b": True, "c": None, "d": "x,y"}]) == 'a,b,c,d\n0.3333333333333333,true,,"x,y"\n'
+    nan_text = report.columns_to_csv({"x": np.array([1.0, math.nan])})
+    assert nan_text == "x\n1.0\n\n"
+
+
+def test_importing_the_report_module_loads_neither_matplotlib_nor_pandas():
+    code = ("import sys, excavator_sizing.report; "
+            "print(sorted(m for m in ('matplotlib', 'pandas') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[]"
