@@ -1,0 +1,343 @@
+"""The excavator-size command line (issue 4): commands, exit codes, bad input, output formats.
+
+Most tests go through click's CliRunner; a few run the installed console script in a real
+subprocess (exit codes, no traceback, no matplotlib/pandas in `check`).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+import excavator_sizing as es
+from excavator_sizing import report, sizing
+from excavator_sizing.cli import main
+from excavator_sizing.design import REFERENCE_DESIGN
+
+COMMANDS = ("init", "report", "check", "sweep", "size", "soil", "trajectory")
+#: A variant of the bundled design that meets every limit (bigger arm and bucket cylinders, bigger engine).
+PASSING = ("--set", "engine.rated_power_hp=40", "--set", "cylinders.arm.bore_mm=76.2",
+           "--set", "cylinders.bucket.bore_mm=82.55", "--set", "cylinders.arm.rod_mm=38.1",
+           "--set", "cylinders.bucket.rod_mm=44.45")
+ANSI = re.compile(r"\x1b\[")
+
+
+def console_script() -> str:
+    exe = Path(sys.executable).with_name("excavator-size")
+    if not exe.exists():
+        pytest.skip("the excavator-size console script is not installed next to this interpreter")
+    return str(exe)
+
+
+def run(*args, env=None, **kw):
+    result = CliRunner().invoke(main, list(args), env={"NO_COLOR": "1", **(env or {})}, **kw)
+    if result.exception and not isinstance(result.exception, SystemExit):
+        raise result.exception
+    return result
+
+
+def one_line_error(result, *words):
+    """Exit 2, exactly one line on stderr that names the given words, no traceback, nothing on stdout."""
+    assert result.exit_code == 2, (result.exit_code, result.output)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert "Traceback" not in result.output
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    assert result.stdout == ""
+    return lines[0]
+
+
+# ----------------------------------------------------------------------------- help and version
+
+
+def test_version():
+    r = run("--version")
+    assert r.exit_code == 0 and r.stdout.strip() == f"excavator-size {es.__version__}"
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_command_has_help_with_an_example(command):
+    r = run(command, "--help")
+    assert r.exit_code == 0
+    assert "Examples:" in r.stdout and f"excavator-size {command}" in r.stdout
+    if command != "init":
+        assert "--design" in r.stdout
+    assert "--set" in r.stdout and "--quiet" in r.stdout
+
+
+def test_group_help_lists_the_commands():
+    r = run("--help")
+    assert r.exit_code == 0
+    for c in COMMANDS:
+        assert c in r.stdout
+
+
+# ----------------------------------------------------------------------------- check: exit codes 0, 1, 2
+
+
+def test_check_passes_with_exit_0():
+    r = run("check", *PASSING)
+    assert r.exit_code == 0, r.output
+    assert r.stdout.strip().splitlines()[-1].startswith("PASS jkuat-backhoe")
+    assert "FAIL" not in r.stdout
+
+
+def test_check_fails_with_exit_1_and_one_line_per_failed_limit():
+    r = run("check", "--set", "engine.rated_power_hp=0.5")
+    assert r.exit_code == 1
+    res = sizing.check_design(es.load_design(None, ["engine.rated_power_hp=0.5"]))
+    failed = [row for row in res.limits if not row["passed"]]
+    fail_lines = [ln for ln in r.stdout.splitlines() if ln.startswith("FAIL ") and "limits exceeded" not in ln]
+    assert len(fail_lines) == len(failed)
+    assert all("margin" in ln for ln in fail_lines)
+    assert any("engine power" in ln for ln in fail_lines)
+    quiet = run("check", "--quiet", "--set", "engine.rated_power_hp=0.5")
+    assert quiet.exit_code == 1 and quiet.stdout.splitlines() == fail_lines
+
+
+def test_check_json():
+    r = run("check", "--format", "json", *PASSING)
+    assert r.exit_code == 0
+    obj = json.loads(r.stdout)
+    assert obj["passed"] is True and obj["verdict"] == "pass" and obj["basis"] == "hydraulic"
+    assert {"name", "value", "limit", "unit", "margin", "passed", "message"} <= set(obj["limits"][0])
+    r = run("check", "--format", "json", "--basis", "mechanical", "--set", "engine.rated_power_hp=0.5")
+    assert r.exit_code == 1 and json.loads(r.stdout)["basis"] == "mechanical"
+
+
+def test_check_basis_option_changes_the_gated_power():
+    hyd = json.loads(run("check", "--format", "json", *PASSING).stdout)
+    mech = json.loads(run("check", "--format", "json", "--basis", "mechanical", *PASSING).stdout)
+    assert hyd["limits"][0]["name"] != mech["limits"][0]["name"]
+    assert "mechanical" in mech["limits"][0]["name"]
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--set", "engine.rated_powr_hp=3"), ("engine.rated_powr_hp", "rated_power_hp")),
+    (("--set", "engine.rated_power_hp=-3"), ("engine.rated_power_hp", "> 0")),
+    (("--set", "cylinders.boom.bore_mm=oops"), ("cylinders.boom.bore_mm", "number")),
+    (("--set", "no-equals-sign"), ("KEY=VALUE",)),
+    (("--design", "does-not-exist.toml"), ("does-not-exist.toml", "excavator-size init")),
+])
+def test_bad_input_is_one_line_and_exit_2(args, words):
+    one_line_error(run("check", *args), *words)
+
+
+def test_bad_design_files_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[design\nname = 1\n")
+    one_line_error(run("check", "--design", str(bad)), "not valid TOML")
+    missing = tmp_path / "missing-table.toml"
+    text = REFERENCE_DESIGN.read_text().replace("[engine]\nrated_power_hp = 6.5", "[engine]\n")
+    missing.write_text(text)
+    one_line_error(run("check", "--design", str(missing)), "engine.rated_power_hp")
+    one_line_error(run("check", "--design", str(tmp_path)), "cannot read")
+
+
+def test_check_rejects_csv_format():
+    one_line_error(run("check", "--format", "csv"), "--format")
+
+
+# ----------------------------------------------------------------------------- real subprocesses
+
+
+def test_console_script_exit_codes_and_no_traceback(tmp_path):
+    exe = console_script()
+    env = {**os.environ, "NO_COLOR": "1"}
+    ok = subprocess.run([exe, "check", "--quiet", *PASSING], capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout == "" and ok.stderr == ""
+    fail = subprocess.run([exe, "check", "--set", "engine.rated_power_hp=0.5"], capture_output=True, text=True, env=env,
+                          cwd=tmp_path)
+    assert fail.returncode == 1 and "FAIL engine power" in fail.stdout
+    bad = subprocess.run([exe, "report", "--set", "pump.supply_pressure_mpa=-1"], capture_output=True, text=True,
+                         env=env, cwd=tmp_path)
+    assert bad.returncode == 2
+    assert "Traceback" not in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    assert "pump.supply_pressure_mpa" in bad.stderr
+    assert list(tmp_path.iterdir()) == [], "bad input must write nothing"
+
+
+def test_check_imports_neither_matplotlib_nor_pandas():
+    code = (
+        "import sys\n"
+        "from excavator_sizing.cli import main\n"
+        "try:\n"
+        "    main(['check', '--quiet'])\n"
+        "except SystemExit as e:\n"
+        "    code = e.code\n"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'pandas'))\n"
+        "print(code, heavy)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    code_text, heavy = out.strip().splitlines()[-1].split(" ", 1)
+    assert code_text in ("0", "1")
+    assert heavy == "[]", f"check imported {heavy}"
+
+
+# ----------------------------------------------------------------------------- init
+
+
+def test_init_writes_the_reference_and_refuses_to_overwrite(tmp_path):
+    target = tmp_path / "my-backhoe.toml"
+    r = run("init", str(target))
+    assert r.exit_code == 0 and target.read_text() == REFERENCE_DESIGN.read_text()
+    target.write_text("# my edits\n")
+    line = one_line_error(run("init", str(target)), "--force")
+    assert "exists" in line
+    assert target.read_text() == "# my edits\n"
+    r = run("init", str(target), "--force")
+    assert r.exit_code == 0 and target.read_text() == REFERENCE_DESIGN.read_text()
+
+
+def test_init_default_path_and_overrides(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = run("init", "--quiet", "--set", "engine.rated_power_hp=9", "--set", "duty.samples=501",
+            "--set", "soil.cutting_angle_deg=-15.2", "--set", "cylinders.boom.barrel_pin.x_mm=80.0")
+    assert r.exit_code == 0, r.output
+    assert r.output == ""
+    path = tmp_path / REFERENCE_DESIGN.name
+    d = es.load_design(path)
+    assert d.engine.rated_power_w == pytest.approx(9 * 745.699872)
+    assert d.duty.samples == 501
+    assert d.soil.cutting_angle_rad == pytest.approx(-15.2 * 3.141592653589793 / 180)
+    assert d.cylinders.boom.barrel_pin.x_m == pytest.approx(0.080)
+    text = path.read_text()
+    assert "# THESIS" in text  # the comments are kept
+    ref = tomllib.loads(REFERENCE_DESIGN.read_text())
+    assert tomllib.loads(text)["links"] == ref["links"]
+
+
+def test_init_with_a_bad_override_writes_nothing(tmp_path):
+    target = tmp_path / "x.toml"
+    one_line_error(run("init", str(target), "--set", "engine.rated_power_hp=0"), "engine.rated_power_hp")
+    assert not target.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+# ----------------------------------------------------------------------------- the pieces
+
+
+def test_sweep_formats():
+    csv_text = run("sweep", "--format", "csv").stdout
+    df = pd.read_csv(io.StringIO(csv_text))
+    assert len(df) == 16 and {"case", "load", "boom_peak_torque_Nm", "critical"} <= set(df.columns)
+    js = json.loads(run("sweep", "--format", "json", "--load", "digging").stdout)
+    assert len(js) == 8 and all(r["load"] == "digging" for r in js)
+    table = run("sweep")
+    assert table.exit_code == 0 and "boom peak torque [N m]" in table.stdout and "ERR" in table.stdout
+    assert not ANSI.search(table.output)
+
+
+def test_sweep_cycle_time_scales_the_dynamics():
+    slow = pd.read_csv(io.StringIO(run("sweep", "--format", "csv", "--cycle-time", "20").stdout))
+    fast = pd.read_csv(io.StringIO(run("sweep", "--format", "csv", "--cycle-time", "5").stdout))
+    assert (fast["peak_total_power_W"] > slow["peak_total_power_W"]).all()
+    one_line_error(run("sweep", "--cycle-time", "-1"), "--cycle-time")
+
+
+def test_size_formats():
+    cyl = pd.read_csv(io.StringIO(run("size", "--format", "csv").stdout))
+    assert list(cyl["cylinder"]) == ["boom", "arm", "bucket"]
+    assert {"optimal_bore_mm", "catalogue_bore_mm", "catalogue_bore_in", "buckling_factor"} <= set(cyl.columns)
+    pw = pd.read_csv(io.StringIO(run("size", "--format", "csv", "--table", "power").stdout))
+    assert set(pw["basis"]) == {"hydraulic", "mechanical"}
+    js = json.loads(run("size", "--format", "json").stdout)
+    assert {"cylinders", "power", "flags"} <= set(js)
+    table = run("size").stdout
+    assert "catalogue bore [mm]" in table and "minimum cycle time [s]" in table
+
+
+def test_soil_formats():
+    rows = json.loads(run("soil", "--format", "json").stdout)
+    assert rows["force_N"] == pytest.approx(4500.0)
+    curve = pd.read_csv(io.StringIO(run("soil", "--curve", "--format", "csv").stdout))
+    assert {"beta_rad", "N_w", "N_c", "N_q"} <= set(curve.columns) and len(curve) > 50
+    summary = pd.read_csv(io.StringIO(run("soil", "--format", "csv", "--set", "soil.cutting_angle_deg=-15.197").stdout))
+    nw = float(summary.loc[summary["quantity"] == "N_w", "value"].iloc[0])
+    assert nw == pytest.approx(0.6875, abs=2e-3)  # the alpha that reproduces the thesis (notes, item 3)
+
+
+def test_trajectory_formats():
+    d = es.load_design()
+    df = pd.read_csv(io.StringIO(run("trajectory", "--format", "csv").stdout))
+    assert list(df.columns) == ["time_s"] + [f"{j}_{k}" for k in ("angle_rad", "rate_rad_s", "accel_rad_s2")
+                                             for j in ("boom", "arm", "bucket")]
+    assert len(df) == d.duty.samples
+    full = pd.read_csv(io.StringIO(run("trajectory", "--all-columns", "--format", "csv", "--case", "ree",
+                                       "--load", "digging").stdout))
+    assert set(report.TIMESERIES_COLUMNS) <= set(full.columns)
+    js = json.loads(run("trajectory", "--format", "json", "--case", "EEE").stdout)
+    assert js["case"] == "EEE" and len(js["time_s"]) == d.duty.samples
+    table = run("trajectory", "--rows", "5")
+    assert table.exit_code == 0 and "5 of 1001 samples shown" in table.stdout
+    one_line_error(run("trajectory", "--case", "XYZ"), "--case", "ERR")
+
+
+# ----------------------------------------------------------------------------- report through the CLI
+
+
+@pytest.fixture(scope="module")
+def cli_report(tmp_path_factory):
+    """`excavator-size report` with no arguments in a fresh folder: writes reports/jkuat-backhoe/ there."""
+    cwd = tmp_path_factory.mktemp("cwd")
+    runner = CliRunner()
+    old = os.getcwd()
+    os.chdir(cwd)
+    try:
+        r = runner.invoke(main, ["report"], env={"NO_COLOR": "1"})
+    finally:
+        os.chdir(old)
+    return cwd, r
+
+
+def test_report_default_folder_and_quiet_progress(cli_report):
+    cwd, r = cli_report
+    assert r.exit_code == 0, r.output
+    out = cwd / "reports" / "jkuat-backhoe"
+    assert (out / report.MARKER).is_file() and (out / "summary.md").is_file()
+    assert len(list((out / "timeseries").glob("*.csv"))) == 16
+    assert r.stdout == ""
+    # not a terminal: no progress bar, only the one closing line
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "wrote report" in lines[0] and "summary.md" in lines[0]
+    assert not ANSI.search(r.output)
+    assert sorted(p.name for p in (cwd / "reports").iterdir()) == ["jkuat-backhoe"]
+
+
+def test_report_records_the_overrides(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "PLOTS", report.PLOTS[:1])
+    out = tmp_path / "variant"
+    r = run("report", "--quiet", "--out", str(out), *PASSING)
+    assert r.exit_code == 0 and r.output == ""
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verdict"] == "pass"
+    assert "engine.rated_power_hp=40" in summary["design"]["overrides"]
+
+
+def test_report_refuses_a_foreign_folder_and_bad_input_writes_nothing(tmp_path):
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "thesis.docx").write_text("precious")
+    one_line_error(run("report", "--out", str(foreign)), "not an excavator-size report")
+    assert [p.name for p in foreign.iterdir()] == ["thesis.docx"]
+    one_line_error(run("report", "--out", str(tmp_path / "new"), "--set", "duty.profile=wobbly"), "duty.profile")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine"]
+
+
+def test_sizing_error_is_bad_input(tmp_path):
+    # a supply pressure so low that no catalogue bore holds the load: SizingError (a DesignError), exit 2
+    r = run("size", "--set", "pump.supply_pressure_mpa=0.05")
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and len(r.stderr.strip().splitlines()) == 1
