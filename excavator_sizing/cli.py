@@ -17,7 +17,6 @@ import json
 import math
 import os
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 import click
@@ -56,10 +55,13 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except click.exceptions.Exit:
             raise
+        except click.UsageError as exc:  # an option or argument click rejected: one line too
+            where = exc.ctx.command_path if exc.ctx is not None else "excavator-size"
+            _fail(f"{exc.format_message()} (see '{where} --help')")
         except click.ClickException:
             raise
         except KeyboardInterrupt:
-            click.echo("excavator-size: interrupted (nothing half-written was left behind)", err=True)
+            click.echo("excavator-size: interrupted (a previous report, if any, is left as it was)", err=True)
             sys.exit(130)
         except Exception as exc:  # noqa: BLE001 - only user errors are caught; the rest re-raise
             if isinstance(exc, _user_errors()):
@@ -102,7 +104,10 @@ def _console(stderr: bool = False):
 
     stream = sys.stderr if stderr else sys.stdout
     no_color = bool(os.environ.get("NO_COLOR"))
-    width = None if stream.isatty() else int(os.environ.get("COLUMNS", "200") or 200)
+    width = None
+    if not stream.isatty():  # piped: wide enough not to fold the tables (COLUMNS wins)
+        columns = os.environ.get("COLUMNS", "")
+        width = int(columns) if columns.isdigit() and int(columns) > 20 else 200
     return Console(file=stream, no_color=no_color, width=width, highlight=False,
                    soft_wrap=False, emoji=False)
 
@@ -125,7 +130,8 @@ class _Progress:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
             self._bar = Progress(TextColumn("{task.description:<34}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                                 TimeElapsedColumn(), console=_console(stderr=True), transient=True)
+                                 TimeElapsedColumn(), console=_console(stderr=True), transient=True,
+                                 auto_refresh=False)  # no refresh thread: the report forks its drawing workers
             self._bar.__enter__()
             self._task = self._bar.add_task("starting", total=1)
         return self
@@ -140,6 +146,7 @@ class _Progress:
         if completed is not None:
             kwargs["completed"] = completed
         self._bar.update(self._task, **kwargs)
+        self._bar.refresh()
 
     def __exit__(self, *exc):
         if self._bar is not None:
@@ -218,7 +225,7 @@ def _cell_text(v, column: str = "") -> str:
         a = abs(v)
         if a != 0 and (a >= 1e6 or a < 1e-3):
             return f"{v:.4g}"
-        return f"{v:,.4g}" if a >= 1e4 else f"{v:.4g}"
+        return f"{v:,.0f}" if a >= 1e4 else f"{v:.4g}"
     return str(v)
 
 
@@ -284,21 +291,6 @@ def _emit(rows: list[dict], fmt: str, title: str, columns=None, note: str | None
         _write_csv(rows, columns)
     else:
         _print_table(rows, title, columns, note)
-
-
-UNIT_DISPLAY = {  # SI unit -> (display unit, factor)
-    "W": ("kW", 1e-3), "Pa": ("MPa", 1e-6), "m3/s": ("L/min", 6e4), "m3_s": ("L/min", 6e4),
-    "m": ("mm", 1e3), "N": ("kN", 1e-3), "s": ("s", 1.0),
-}
-
-
-def _human(value, unit: str) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return f"{value} {unit}".strip()
-    if not isinstance(value, (int, float)):
-        return f"{value} {unit}".strip()
-    shown, factor = UNIT_DISPLAY.get(unit, (unit, 1.0))
-    return f"{value * factor:.4g} {shown}".strip()
 
 
 def _sizing():

@@ -341,3 +341,12 @@ def test_sizing_error_is_bad_input(tmp_path):
     r = run("size", "--set", "pump.supply_pressure_mpa=0.05")
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("args, words", [
+    (("check", "--format", "xml"), ("--format", "xml", "check --help")),
+    (("chek",), ("chek", "check")),
+    (("trajectory", "--rows", "1"), ("--rows",)),
+])
+def test_click_usage_errors_are_one_line_too(args, words):
+    one_line_error(run(*args), *words)
