@@ -766,12 +766,14 @@ def thesis_comparison(design: Design, result: SizingResult, response_time_s: flo
     ]
     for i, j in enumerate(JOINTS):
         c = result.cylinders[i]
-        why = ("the exact four-bar's velocity ratio falls near the ends of the bucket's range, where the thesis's "
-               "constant linkage angles keep it high; assumed range and edge angle" if j == "bucket" else
+        why = ("mostly the assumed bucket range and edge angle (lost figures): the peak force falls near the end of "
+               "the range, where the linkage's lever is shortest" if j == "bucket" else
                "pin layout derived from the thesis's lengths; assumed joint ranges and edge angle (lost figures)")
         rows.append(_row(f"optimal {j} bore (full-area rule, thesis method)", "mm", THESIS["bores_mm"][i],
                          c["optimal_bore_full_area_mm"], why))
+        same = abs(c["optimal_bore_mm"] - c["optimal_bore_full_area_mm"]) <= 1e-9 * c["optimal_bore_mm"]
         rows.append(_row(f"optimal {j} bore ({result.area_rule} area rule)", "mm", THESIS["bores_mm"][i], c["optimal_bore_mm"],
+                         "as the full-area rule: the critical load pushes, so the full piston area works" if same else
                          "annulus area when the cylinder pulls (erratum 10), plus the reasons above"))
         rows.append(_row(f"catalogue {j} bore", "in", THESIS["bores_in"][i], c["catalogue_bore_in"],
                          "rounded up from this tool's optimum"))
