@@ -481,18 +481,21 @@ def init(path, force, sets, quiet):
 Examples:
   excavator-size report                                  # -> reports/jkuat-backhoe/
   excavator-size report --design my-backhoe.toml --out out/my-backhoe
-  excavator-size report --set duty.cycle_time_s=8 --out reports/fast-cycle
+  excavator-size report --set duty.cycle_time_s=8 --out reports/fast-cycle --no-simulation
 """)
 @_design_option
 @click.option("--out", "-o", "out", metavar="DIR", default=None,
               help="Report folder. Default: reports/<design-name>/ in the current folder.")
+@click.option("--simulation/--no-simulation", "simulate", default=True, show_default=True,
+              help="Include the coupled hydraulic-mechanical simulation (thesis Chapter 7) when available.")
 @_common_options
-def report(design_path, out, sets, quiet):
+def report(design_path, out, simulate, sets, quiet):
     """Write the whole analysis into a report folder (CSV tables, PNG plots, summary.json, summary.md).
 
     The folder is written atomically: into a temporary folder beside it, renamed into place when
     complete, so an interrupted run leaves the previous report intact. An existing folder that is
-    not a report of this tool is never touched.
+    not a report of this tool is never touched. The exit code is 0 when the report is written,
+    whatever the verdict (use check to gate).
     """
     import signal
 
@@ -501,43 +504,21 @@ def report(design_path, out, sets, quiet):
     from . import report as rp
 
     rp.check_target(target)  # refuse early, before any work
-    sizing = _sizing()
 
-    def _terminate(signum, frame):  # SIGTERM: unwind so the temporary folder is removed
+    def _terminate(signum, frame):  # SIGTERM: unwind, so that the temporary folder is removed
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, _terminate) if hasattr(signal, "SIGTERM") else None
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         with _progress(quiet) as progress:
-            progress("sizing the design", 0, 1)
-            result = sizing.size_design(design)
-            progress("checking the limits", 0, 1)
-            check_result = sizing.check_design(design)
-            simulation = _simulation_for_report(design, progress)
-            path = rp.write_report(design, result, target, check=check_result, simulation=simulation,
-                                   progress=progress, overrides=sets)
+            path, _, check_result, note = rp.generate(design, target, overrides=sets, progress=progress,
+                                                      simulate=simulate)
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGTERM, previous)
+    if simulate and note:
+        _info(quiet, f"note: simulation not included: {note}")
     verdict = "PASS" if check_result.passed else "FAIL"
     _info(quiet, f"{verdict}: wrote report {path}/ (open {path / 'summary.md'})")
-
-
-def _simulation_for_report(design, progress):
-    """The coupled forward-dynamics run for the report, if the simulation module provides it."""
-    sim = _simulation_module()
-    if sim is None:
-        return None
-    progress("simulating the coupled machine", 0, 1)
-    return sim.simulate_excavator(design)
-
-
-def _simulation_module():
-    try:
-        from . import simulation
-    except ImportError:
-        return None
-    return simulation if hasattr(simulation, "simulate_excavator") else None
 
 
 # ----------------------------------------------------------------------------- check
@@ -778,6 +759,65 @@ def trajectory(design_path, case, load, cycle_time, all_columns, n_rows, fmt, se
     rows = [{c: arrays[k][i] for k, c in enumerate(columns)} for i in idx]
     note = None if quiet or fmt != "table" or n <= n_rows else f"{len(rows)} of {n} samples shown; --format csv gives all."
     _emit(rows, fmt, f"Case {case}, {load}, {design.name}", columns, note=note)
+
+
+# ----------------------------------------------------------------------------- simulate
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size simulate                                # thesis Chapter 7 scenario
+  excavator-size simulate --scenario my-run.toml --format csv > run.csv
+  excavator-size simulate --formulation pads --t-end 2 --format json
+""")
+@_design_option
+@click.option("--scenario", "scenario_path", metavar="FILE", default=None,
+              help="Scenario file (TOML: valve commands, end time, supply). Default: the thesis Chapter 7 run.")
+@click.option("--formulation", type=click.Choice(("mass-matrix", "pads")), default=None,
+              help="Mechanical formulation (default: the scenario's, normally mass-matrix).")
+@click.option("--t-end", "t_end", type=float, default=None, metavar="S", help="End time [s] (default: the scenario's).")
+@_format_option
+@_common_options
+def simulate(design_path, scenario_path, formulation, t_end, fmt, sets, quiet):
+    """Coupled hydraulic-mechanical forward simulation of the machine (thesis Chapter 7).
+
+    table: the run's facts per cylinder; csv: every time sample on stdout; json: the run summary.
+    """
+    sim = _simulation_api()
+    if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
+        raise InputError("--t-end", f"must be a positive number of seconds, got {t_end!r}")
+    design = _load(design_path, sets)
+    with _progress(quiet) as progress:
+        progress("simulating the coupled machine", 0, 1)
+        result = sim.simulate_excavator(design, scenario_path, formulation=formulation, t_end_s=t_end)
+    if fmt == "csv":
+        from .report import columns_to_csv
+
+        click.echo(columns_to_csv(result.columns()), nl=False)
+        return
+    summary = _plain(result.to_summary())
+    if fmt == "json":
+        _emit([], "json", "", json_obj=summary)
+        return
+    per = summary.get("cylinders") or {}
+    rows = [{"cylinder": j, **v} for j, v in per.items()]
+    title = (f"Simulation of {design.name}: scenario {summary.get('scenario')}, {summary.get('formulation')}, "
+             f"{summary.get('supply')} supply, {summary.get('t_end_s')} s")
+    _print_table(rows, title, transpose_by="cylinder",
+                 note=None if quiet else f"solver {summary.get('tolerances', {}).get('method', '')}: "
+                                         f"{summary.get('n_rhs_evaluations')} right-hand-side evaluations; "
+                                         "--format csv gives the time histories.")
+
+
+def _simulation_api():
+    try:
+        from . import simulation
+    except ImportError as exc:  # pragma: no cover - the module ships with the package
+        raise InputError("simulate", f"the simulation module cannot be imported: {exc}") from None
+    if not hasattr(simulation, "simulate_excavator"):
+        raise InputError("simulate", "this version has no coupled simulation (simulation.simulate_excavator)")
+    return simulation
 
 
 # ----------------------------------------------------------------------------- entry

@@ -159,7 +159,11 @@ def columns_to_csv(data: dict, columns=None) -> str:
     columns = list(columns) if columns is not None else list(data.keys())
     arrays = []
     for c in columns:
-        a = np.asarray(data[c], dtype=float)
+        raw = np.asarray(data[c])
+        if raw.dtype.kind in "biu":  # flags and counts stay whole numbers
+            arrays.append([str(int(v)) for v in raw.tolist()])
+            continue
+        a = raw.astype(float)
         if np.all(np.isfinite(a)):
             arrays.append(list(map(repr, a.tolist())))
         else:
@@ -244,11 +248,12 @@ class ReportData:
     dig_case: str
     catalogue_bores_m: np.ndarray
     simulation: object = None
+    simulation_note: str = ""
     overrides: tuple = ()
     extras: dict = field(default_factory=dict)
 
 
-def collect(design, result, check=None, simulation=None, overrides=()) -> ReportData:
+def collect(design, result, check=None, simulation=None, overrides=(), simulation_note="") -> ReportData:
     """Gather the report's data from the sizing library (no equations here)."""
     from . import sizing
 
@@ -268,7 +273,8 @@ def collect(design, result, check=None, simulation=None, overrides=()) -> Report
         thesis = sizing.thesis_comparison(design, result)
     return ReportData(design=design, result=result, check=check, series=result.timeseries, initial=initial,
                       design_bores=own, thesis=_rows(thesis), free_case=free_case, dig_case=dig_case,
-                      catalogue_bores_m=bores, simulation=simulation, overrides=tuple(overrides))
+                      catalogue_bores_m=bores, simulation=simulation, simulation_note=simulation_note,
+                      overrides=tuple(overrides))
 
 
 # ----------------------------------------------------------------------------- plots
@@ -654,29 +660,85 @@ def plot_arm(data, path):
     _save(fig, path)
 
 
-def plot_simulation(data, path):
-    """The coupled forward-dynamics run, when the simulation module provides one (thesis Figs 7.5-7.8)."""
+def _sim_columns(data: ReportData) -> dict:
+    """The simulation's flat table (``columns()``, the report contract of the simulation module)."""
     sim = data.simulation
-    get = (lambda k: sim[k]) if isinstance(sim, dict) else (lambda k: getattr(sim, k))
-    t = np.asarray(get("time_s"))
-    fig, axes = _figure(7.5, 6.8, 3, sharex=True)
-    panels = (("joint angle [deg]", ("q", 180 / math.pi)), ("piston velocity [m/s]", ("piston_velocity_m_s", 1.0)),
-              ("pressure [MPa]", ("head_pressure_pa", 1e-6)))
-    for ax, (ylabel, (name, factor)) in zip(axes, panels):
-        try:
-            arr = np.asarray(get(name)) * factor
-        except (AttributeError, KeyError):
-            ax.text(0.5, 0.5, f"{name}: not provided by the simulation", ha="center", transform=ax.transAxes)
-            ax.set_ylabel(ylabel)
-            continue
-        arr = arr.reshape(len(t), -1)
-        for i in range(arr.shape[1]):
-            ax.plot(t, arr[:, i], lw=1.2, label=JOINTS[i] if i < 3 else str(i))
-        ax.set_ylabel(ylabel)
-        ax.legend(loc="best")
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle("Coupled hydraulic-mechanical simulation (thesis Figs 7.5-7.8)")
+    return sim.columns() if hasattr(sim, "columns") else dict(sim)
+
+
+def _sim_grid(data, path, title, left, right=None):
+    """Per cylinder one row; ``left``/``right``: (column suffix, label, factor, unit) per panel column."""
+    cols = _sim_columns(data)
+    t = np.asarray(cols["time_s"])
+    ncols = 1 if right is None else 2
+    Figure = _mpl()
+    width, height = 7.5 if ncols == 1 else 9.0, 7.2
+    fig = Figure(figsize=(width, height))
+    fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - 0.46 / height,
+                        hspace=0.12 * 3 / (height - 0.96), wspace=0.3)
+    axes = np.asarray(fig.subplots(3, ncols, sharex=True)).reshape(3, ncols)
+    for i, j in enumerate(JOINTS):
+        for k, spec in enumerate((left, right)[:ncols]):
+            ax = axes[i, k]
+            for suffix, label, factor, unit in spec:
+                name = f"{j}_{suffix}"
+                if name in cols:
+                    ax.plot(t, np.asarray(cols[name], float) * factor, lw=1.3, label=label)
+            ax.set_ylabel(f"{j} [{spec[0][3]}]")
+            if len(spec) > 1:
+                ax.legend(loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title)
     _save(fig, path)
+
+
+def plot_sim_commands(data, path):
+    """Valve commands of the coupled simulation (thesis Fig 7.4)."""
+    cols = _sim_columns(data)
+    fig, ax = _figure(7.0, 4.0)
+    for j in JOINTS:
+        ax.plot(cols["time_s"], cols[f"{j}_spool_opening"], lw=1.4, label=j)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("valve opening fraction [-]")
+    ax.set_ylim(-1.1, 1.1)
+    ax.legend(loc="best")
+    ax.set_title(f"Valve commands, scenario {getattr(data.simulation, 'scenario_name', '')} (thesis Fig 7.4)")
+    _save(fig, path)
+
+
+def plot_sim_joints(data, path):
+    deg = 180 / math.pi
+    _sim_grid(data, path, "Simulated joint displacement and angular velocity (thesis Fig 7.5)",
+              [("angle_rad", "angle", deg, "deg")], [("rate_rad_s", "rate", deg, "deg/s")])
+
+
+def plot_sim_pistons(data, path):
+    _sim_grid(data, path, "Simulated piston displacement and velocity (thesis Fig 7.6)",
+              [("piston_position_m", "position", 1e3, "mm")], [("piston_velocity_m_s", "velocity", 1.0, "m/s")])
+
+
+def plot_sim_flows(data, path):
+    """Flows to the cylinders and the total supply flow (thesis Fig 7.7)."""
+    cols = _sim_columns(data)
+    fig, axes = _figure(7.5, 6.0, 2, sharex=True)
+    for j in JOINTS:
+        axes[0].plot(cols["time_s"], np.asarray(cols[f"{j}_flow_m3_s"]) * 6e4, lw=1.3, label=f"{j} (into the head side)")
+    axes[0].set_ylabel("flow to cylinder [L/min]")
+    axes[0].legend(loc="best")
+    axes[1].plot(cols["time_s"], np.asarray(cols["supply_flow_m3_s"]) * 6e4, lw=1.6, color="k", label="supply")
+    pump = data.design.pump.max_flow_m3_s * 6e4
+    axes[1].axhline(pump, color="C3", lw=1.0, ls="--", label=f"pump rating {pump:g} L/min")
+    axes[1].set_ylabel("total flow [L/min]")
+    axes[1].set_xlabel("time [s]")
+    axes[1].legend(loc="best")
+    fig.suptitle("Simulated flows (thesis Fig 7.7)")
+    _save(fig, path)
+
+
+def plot_sim_pressures(data, path):
+    _sim_grid(data, path, "Simulated head and rod side pressures (thesis Fig 7.8)",
+              [("head_pressure_Pa", "head side p_A", 1e-6, "MPa"), ("rod_pressure_Pa", "rod side p_B", 1e-6, "MPa")])
 
 
 #: (file name, caption, thesis figures, drawing function name); looked up by name at run time.
@@ -705,11 +767,17 @@ PLOTS = (
     ("fig6-26-valve-digging-sized-ports.png", "Valve dp-Q demand against the characteristic, digging, sized ports", "6.26", "plot_valve_digging_sized"),
     ("arm-poses.png", "The arm, its pins and cylinders in several poses", "3.1, 5.2-5.6", "plot_arm"),
 )
-SIMULATION_PLOT = ("fig7-05-08-simulation.png", "Coupled hydraulic-mechanical simulation", "7.5-7.8", "plot_simulation")
+SIMULATION_PLOTS = (
+    ("fig7-04-sim-valve-commands.png", "Simulation: valve commands", "7.4", "plot_sim_commands"),
+    ("fig7-05-sim-joints.png", "Simulation: joint displacements and angular velocities", "7.5", "plot_sim_joints"),
+    ("fig7-06-sim-pistons.png", "Simulation: piston displacements and velocities", "7.6", "plot_sim_pistons"),
+    ("fig7-07-sim-flows.png", "Simulation: flows to the cylinders and total flow", "7.7", "plot_sim_flows"),
+    ("fig7-08-sim-pressures.png", "Simulation: head and rod side pressures", "7.8", "plot_sim_pressures"),
+)
 
 
 def plot_list(data: ReportData):
-    return PLOTS + ((SIMULATION_PLOT,) if data.simulation is not None else ())
+    return PLOTS + (SIMULATION_PLOTS if data.simulation is not None else ())
 
 
 def draw(name: str, data: ReportData, path: Path) -> None:
@@ -776,8 +844,23 @@ def summary_dict(data: ReportData, files: list[str]) -> dict:
         "flags": _rows(r.flags),
         "assumptions": list(d.assumptions),
         "thesis_comparison": data.thesis,
+        "simulation": _simulation_summary(data),
         "files": files,
     }
+
+
+def _simulation_summary(data: ReportData) -> dict:
+    sim = data.simulation
+    if sim is None:
+        return {"included": False, "note": data.simulation_note or "not run"}
+    out = {"included": True, "note": data.simulation_note,
+           "scenario": getattr(sim, "scenario_name", None), "formulation": getattr(sim, "formulation", None),
+           "supply_model": getattr(sim, "supply_model", None)}
+    if hasattr(sim, "to_summary"):
+        facts = _plain(sim.to_summary())
+        facts.pop("run_time_s", None)  # wall time: not a result (keeps the committed summary stable)
+        out["facts"] = facts
+    return out
 
 
 def summary_markdown(data: ReportData, plots) -> str:
@@ -844,6 +927,19 @@ def summary_markdown(data: ReportData, plots) -> str:
         "",
     ]
     lines += [f"- **{title}.** {text}" for title, text in DEPARTURES]
+    lines += ["", "## Coupled simulation (thesis Chapter 7)", ""]
+    sim = _simulation_summary(data)
+    if not sim["included"]:
+        lines.append(f"Not included: {sim['note']}.")
+    else:
+        lines.append(f"Scenario `{sim.get('scenario')}`, {sim.get('formulation')} formulation, {sim.get('supply_model')} "
+                     "supply; time histories in `simulation.csv`, plots below (thesis Figs 7.4-7.8).")
+        per = (sim.get("facts") or {}).get("cylinders") or {}
+        if isinstance(per, dict) and per:
+            keys = [k for k in ("stroke_within_1mm_s", "peak_piston_velocity_m_s", "peak_flow_m3_s", "peak_head_pressure_Pa",
+                                "min_pressure_Pa") if all(k in v for v in per.values())]
+            if keys:
+                lines += ["", _md_table([{"cylinder": j, **v} for j, v in per.items()], ["cylinder", *keys])]
     lines += ["", "## Plots", ""]
     for fname, caption, fig, _ in plots:
         lines += [f"### {caption} (thesis Fig {fig})", "", f"![{caption}](plots/{fname})", ""]
@@ -891,6 +987,8 @@ def _write_tables(data: ReportData, folder: Path) -> list[str]:
     soil_cols = {"beta_rad": curve["beta_rad"], "beta_deg": np.degrees(curve["beta_rad"]),
                  **{k: v for k, v in curve.items() if k != "beta_rad"}}
     put("soil.csv", columns_to_csv(soil_cols))
+    if data.simulation is not None:
+        put("simulation.csv", columns_to_csv(_sim_columns(data)))
     return files
 
 
@@ -966,7 +1064,57 @@ def _draw_all(data: ReportData, plots, folder: Path, progress, first: int, total
     return [fname for fname, *_ in plots]
 
 
-def write_report(design, result, target, check=None, simulation=None, progress=None, overrides=()) -> Path:
+class Background:
+    """Run ``fn(*args)`` in a forked process; :meth:`result` returns its value or re-raises its error.
+
+    Used to run the (slow) coupled simulation while the sizing tables and plots are written.
+    """
+
+    def __init__(self, fn, *args):
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("fork")
+        self._recv, send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_background_main, args=(send, fn, args), daemon=True)
+        self._proc.start()
+        send.close()
+        self._outcome = None
+
+    def result(self):
+        if self._outcome is None:
+            try:
+                self._outcome = self._recv.recv()
+            except EOFError:
+                self._outcome = (False, RuntimeError("the background process ended without a result"))
+            finally:
+                self._proc.join()
+        ok, value = self._outcome
+        if ok:
+            return value
+        raise value
+
+    def cancel(self) -> None:
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._proc.join()
+        self._recv.close()
+
+
+def _background_main(conn, fn, args):
+    try:
+        value = (True, fn(*args))
+    except BaseException as exc:  # noqa: BLE001 - sent back to the parent
+        value = (False, exc)
+    try:
+        conn.send(value)
+    except Exception as exc:  # noqa: BLE001 - an unpicklable result or error
+        conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+    finally:
+        conn.close()
+
+
+def write_report(design, result, target, check=None, simulation=None, progress=None, overrides=(),
+                 simulation_note: str = "") -> Path:
     """Write the report folder for a sized design, atomically. Returns the folder.
 
     Parameters
@@ -979,20 +1127,24 @@ def write_report(design, result, target, check=None, simulation=None, progress=N
     check : sizing.CheckResult, optional
         The CI-gate verdict (computed when omitted).
     simulation : object, optional
-        A coupled forward-dynamics result to draw (skipped when None).
+        A coupled forward-dynamics result to draw (skipped when None), or a :class:`Background`
+        whose result is ``(simulation, note)``, awaited after the sizing plots are drawn.
     progress : callable(description, completed, total), optional
         Called before each step.
     overrides : sequence of str
         The ``--set`` overrides applied to the design, recorded in the summary.
+    simulation_note : str
+        Why the simulation is missing (or a remark on it), recorded in the summaries.
     """
     target = check_target(Path(target))
     parent = target.parent
     parent.mkdir(parents=True, exist_ok=True)
     progress = progress or (lambda *a, **k: None)
     progress("collecting the results", 0, None)
-    data = collect(design, result, check, simulation, overrides)
+    pending = simulation if isinstance(simulation, Background) else None
+    data = collect(design, result, check, None if pending else simulation, overrides, simulation_note)
     plots = plot_list(data)
-    total = 3 + len(plots)
+    total = 3 + len(plots) + (len(SIMULATION_PLOTS) if pending else 0)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{target.name}-", dir=parent))
     try:
         os.chmod(tmp, 0o777 & ~_umask())
@@ -1007,8 +1159,16 @@ def write_report(design, result, target, check=None, simulation=None, progress=N
             files.extend(_write_timeseries(data, tmp, progress, 1, total))
 
         drawn = _draw_all(data, plots, tmp / "plots", progress, 2, total, tables)
+        if pending is not None:
+            progress("waiting for the simulation", 2 + len(plots), total)
+            data.simulation, data.simulation_note = pending.result()
+            if data.simulation is not None:
+                _write_text(tmp / "simulation.csv", columns_to_csv(_sim_columns(data)))
+                files.append("simulation.csv")
+                drawn += _draw_all(data, SIMULATION_PLOTS, tmp / "plots", progress, 2 + len(plots), total, lambda: None)
+            plots = plot_list(data)
         files += [f"plots/{f}" for f in drawn]
-        progress("writing the summary", 2 + len(plots), total)
+        progress("writing the summary", total - 1, total)
         files += ["summary.json", "summary.md"]
         _write_text(tmp / "summary.json", json.dumps(summary_dict(data, files), indent=2, allow_nan=False) + "\n")
         _write_text(tmp / "summary.md", summary_markdown(data, plots))
@@ -1018,3 +1178,59 @@ def write_report(design, result, target, check=None, simulation=None, progress=N
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return target
+
+
+# ----------------------------------------------------------------------------- the whole pipeline
+
+
+def run_simulation(design, progress=None):
+    """The coupled forward-dynamics run for the report: (result, note); (None, why) when unavailable.
+
+    The simulation is optional for the report: a missing module or function, or a run that fails,
+    gives a note (shown in the summaries and by the CLI) instead of stopping the sizing report.
+    """
+    try:
+        from . import simulation as simulation_module
+    except ImportError as exc:
+        return None, f"the simulation module cannot be imported ({exc})"
+    run = getattr(simulation_module, "simulate_excavator", None)
+    if run is None:
+        return None, "this version has no coupled simulation (simulation.simulate_excavator)"
+    if progress is not None:
+        progress("simulating the coupled machine", 0, None)
+    try:
+        return run(design), ""
+    except Exception as exc:  # noqa: BLE001 - reported as a note; the sizing report is still written
+        return None, f"the simulation failed: {type(exc).__name__}: {exc}"
+
+
+def generate(design, target, overrides=(), progress=None, simulate=True):
+    """Size, check, simulate (when available) and write the report folder: what ``excavator-size report`` does.
+
+    With worker processes available (:func:`_jobs`), the simulation runs in a forked process while
+    the sizing tables and plots are written. Returns (folder, sizing result, check result, simulation note).
+    """
+    from . import sizing
+
+    target = check_target(Path(target))
+    progress = progress or (lambda *a, **k: None)
+    background = Background(run_simulation, design) if simulate and _jobs(2) > 1 else None
+    try:
+        progress("sizing the design", 0, None)
+        result = sizing.size_design(design)
+        progress("checking the limits", 0, None)
+        check = sizing.check_design(design)
+        if background is not None:
+            simulation, note = background, ""
+        elif simulate:
+            simulation, note = run_simulation(design, progress)
+        else:
+            simulation, note = None, "not requested (--no-simulation)"
+        folder = write_report(design, result, target, check=check, simulation=simulation, progress=progress,
+                              overrides=overrides, simulation_note=note)
+        if background is not None:
+            note = background.result()[1]
+    finally:
+        if background is not None:
+            background.cancel()
+    return folder, result, check, note

@@ -24,7 +24,7 @@ from excavator_sizing import report, sizing
 from excavator_sizing.cli import main
 from excavator_sizing.design import REFERENCE_DESIGN
 
-COMMANDS = ("init", "report", "check", "sweep", "size", "soil", "trajectory")
+COMMANDS = ("init", "report", "check", "sweep", "size", "soil", "trajectory", "simulate")
 #: A variant of the bundled design that meets every limit (bigger arm and bucket cylinders, bigger engine).
 PASSING = ("--set", "engine.rated_power_hp=40", "--set", "cylinders.arm.bore_mm=76.2",
            "--set", "cylinders.bucket.bore_mm=82.55", "--set", "cylinders.arm.rod_mm=38.1",
@@ -309,9 +309,10 @@ def test_report_default_folder_and_quiet_progress(cli_report):
     assert (out / report.MARKER).is_file() and (out / "summary.md").is_file()
     assert len(list((out / "timeseries").glob("*.csv"))) == 16
     assert r.stdout == ""
-    # not a terminal: no progress bar, only the one closing line
+    # not a terminal: no progress bar, only the closing line (after a note if the simulation is missing)
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "wrote report" in lines[0] and "summary.md" in lines[0]
+    assert "wrote report" in lines[-1] and "summary.md" in lines[-1]
+    assert all(ln.startswith("note: simulation not included") for ln in lines[:-1]) and len(lines) <= 2
     assert not ANSI.search(r.output)
     assert sorted(p.name for p in (cwd / "reports").iterdir()) == ["jkuat-backhoe"]
 
@@ -319,11 +320,12 @@ def test_report_default_folder_and_quiet_progress(cli_report):
 def test_report_records_the_overrides(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "PLOTS", report.PLOTS[:1])
     out = tmp_path / "variant"
-    r = run("report", "--quiet", "--out", str(out), *PASSING)
+    r = run("report", "--quiet", "--no-simulation", "--out", str(out), *PASSING)
     assert r.exit_code == 0 and r.output == ""
     summary = json.loads((out / "summary.json").read_text())
     assert summary["verdict"] == "pass"
     assert "engine.rated_power_hp=40" in summary["design"]["overrides"]
+    assert summary["simulation"] == {"included": False, "note": "not requested (--no-simulation)"}
 
 
 def test_report_refuses_a_foreign_folder_and_bad_input_writes_nothing(tmp_path):
@@ -350,3 +352,31 @@ def test_sizing_error_is_bad_input(tmp_path):
 ])
 def test_click_usage_errors_are_one_line_too(args, words):
     one_line_error(run(*args), *words)
+
+
+
+# ----------------------------------------------------------------------------- simulate
+
+
+def _needs_simulation():
+    from excavator_sizing import simulation
+
+    if not hasattr(simulation, "simulate_excavator"):
+        pytest.skip("no coupled simulation in this version")
+
+
+def test_simulate_formats():
+    _needs_simulation()
+    df = pd.read_csv(io.StringIO(run("simulate", "--t-end", "0.2", "--format", "csv").stdout))
+    assert df["time_s"].iloc[-1] == pytest.approx(0.2)
+    assert {"boom_angle_rad", "arm_head_pressure_Pa", "bucket_flow_m3_s", "supply_pressure_Pa"} <= set(df.columns)
+    js = json.loads(run("simulate", "--t-end", "0.2", "--format", "json", "--formulation", "pads").stdout)
+    assert js["formulation"] == "pads" and set(js["cylinders"]) == {"boom", "arm", "bucket"}
+    table = run("simulate", "--t-end", "0.2")
+    assert table.exit_code == 0 and "peak flow [L/min]" in table.stdout
+
+
+def test_simulate_bad_input():
+    _needs_simulation()
+    one_line_error(run("simulate", "--scenario", "no-such-scenario.toml"), "no-such-scenario.toml")
+    one_line_error(run("simulate", "--t-end", "0"), "--t-end")

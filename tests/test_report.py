@@ -39,11 +39,16 @@ def sized(design):
 
 
 @pytest.fixture(scope="module")
-def generated(tmp_path_factory, design, sized):
-    """One full report of the bundled design (every plot), shared by the module."""
+def generated(tmp_path_factory, design):
+    """One full report of the bundled design, as `excavator-size report` writes it (every plot, the
+    coupled simulation when the library has one), shared by the module."""
     out = tmp_path_factory.mktemp("report") / "jkuat-backhoe"
-    report.write_report(design, sized, out)
+    report.generate(design, out)
     return out
+
+
+def has_simulation(folder: Path) -> bool:
+    return json.loads((folder / "summary.json").read_text())["simulation"]["included"]
 
 
 def _tree(folder: Path) -> dict[str, str]:
@@ -51,10 +56,12 @@ def _tree(folder: Path) -> dict[str, str]:
             for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
-def _expected_files(design) -> set[str]:
+def _expected_files(design, simulation=False) -> set[str]:
     names = {report.MARKER, "summary.json", "summary.md", *TABLES}
     names |= {f"timeseries/{load}-{case}.csv" for load in sizing.LOADS for case in sizing.MOTION_CASES}
     names |= {f"plots/{p[0]}" for p in report.PLOTS}
+    if simulation:
+        names |= {"simulation.csv"} | {f"plots/{p[0]}" for p in report.SIMULATION_PLOTS}
     return names
 
 
@@ -63,7 +70,7 @@ def _expected_files(design) -> set[str]:
 
 def test_every_report_file_exists(generated, design):
     present = set(_tree(generated))
-    missing = _expected_files(design) - present
+    missing = _expected_files(design, has_simulation(generated)) - present
     assert not missing, f"missing report files: {sorted(missing)}"
     assert (generated / report.MARKER).is_file()
     assert json.loads((generated / report.MARKER).read_text())["tool"] == "excavator-size"
@@ -183,7 +190,7 @@ def test_summary_json(generated, design, sized):
     assert [c["cylinder"] for c in s["sizes"]] == list(es.design.JOINTS)
     assert set(s["margins"]) == {row["name"] for row in check.limits}
     assert isinstance(s["flags"], list)
-    assert set(s["files"]) == _expected_files(design) - {report.MARKER}
+    assert set(s["files"]) == _expected_files(design, has_simulation(generated)) - {report.MARKER}
 
 
 def test_summary_md_embeds_every_plot_and_the_departures(generated):
@@ -200,16 +207,22 @@ def test_summary_md_embeds_every_plot_and_the_departures(generated):
 
 
 def _compare_csv(committed: Path, fresh: Path):
+    """Same columns, shape and text; numbers within rtol 1e-9 (platform round-off), except the coupled
+    simulation, an adaptive stiff ODE solve whose step sequence amplifies round-off: there 1e-6 of
+    each column's range."""
     a = pd.read_csv(committed)
     b = pd.read_csv(fresh)
+    ode = committed.name == "simulation.csv"
     assert list(a.columns) == list(b.columns), f"{committed.name}: columns changed"
     assert a.shape == b.shape, f"{committed.name}: shape {a.shape} -> {b.shape}"
     for c in a.columns:
         x, y = a[c], b[c]
         numeric = pd.api.types.is_numeric_dtype
         if numeric(x) and numeric(y) and not pd.api.types.is_bool_dtype(x):
-            np.testing.assert_allclose(x.to_numpy(float), y.to_numpy(float), rtol=1e-9, atol=1e-12,
-                                       equal_nan=True, err_msg=f"{committed.name}:{c}")
+            xa, ya = x.to_numpy(float), y.to_numpy(float)
+            scale = float(np.nanmax(np.abs(xa))) if xa.size and np.isfinite(xa).any() else 0.0
+            rtol, atol = (0.0, 1e-6 * scale + 1e-12) if ode else (1e-9, 1e-12)
+            np.testing.assert_allclose(xa, ya, rtol=rtol, atol=atol, equal_nan=True, err_msg=f"{committed.name}:{c}")
         else:
             assert x.fillna("").astype(str).tolist() == y.fillna("").astype(str).tolist(), f"{committed.name}:{c}"
 
@@ -295,6 +308,60 @@ def test_refuses_a_folder_that_is_not_a_report(tmp_path, design, sized, small_pl
 # ----------------------------------------------------------------------------- helpers and imports
 
 
+def test_simulation_section(generated):
+    """When the library has the coupled simulation: simulation.csv, Figs 7.4-7.8, the summaries say so."""
+    summary = json.loads((generated / "summary.json").read_text())["simulation"]
+    md = (generated / "summary.md").read_text()
+    assert "## Coupled simulation" in md
+    if not summary["included"]:
+        assert summary["note"] and "Not included" in md
+        pytest.skip(f"no coupled simulation in this version: {summary['note']}")
+    df = pd.read_csv(generated / "simulation.csv")
+    for j in es.design.JOINTS:
+        for c in ("angle_rad", "piston_position_m", "head_pressure_Pa", "rod_pressure_Pa", "flow_m3_s"):
+            assert f"{j}_{c}" in df.columns
+    assert np.isfinite(df.to_numpy(float)).all() and df["time_s"].is_monotonic_increasing
+    for p in report.SIMULATION_PLOTS:
+        assert (generated / "plots" / p[0]).is_file() and f"(plots/{p[0]})" in md
+
+
+def test_generate_stops_the_background_simulation_on_interruption(tmp_path, design, monkeypatch, small_plots):
+    import multiprocessing
+    import time
+
+    def slow_simulation(d, progress=None):
+        time.sleep(60)
+        return None, "never"
+
+    monkeypatch.setenv("EXCAVATOR_SIZE_JOBS", "2")
+    monkeypatch.setattr(report, "run_simulation", slow_simulation)
+    monkeypatch.setattr(report, "plot_bore_curves", lambda data, path: (_ for _ in ()).throw(KeyboardInterrupt()))
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        report.generate(design, tmp_path / "r")
+    assert time.perf_counter() - t0 < 30, "the background simulation was waited for"
+    assert multiprocessing.active_children() == []
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_simulation_failure_becomes_a_note(tmp_path, design, monkeypatch, small_plots, jobs):
+    """A simulation that fails does not stop the sizing report: the summaries carry the reason."""
+    from excavator_sizing import simulation
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("solver diverged")
+
+    monkeypatch.setenv("EXCAVATOR_SIZE_JOBS", jobs)
+    monkeypatch.setattr(simulation, "simulate_excavator", broken, raising=False)
+    folder, _, _, note = report.generate(design, tmp_path / "r")
+    assert note == "the simulation failed: RuntimeError: solver diverged"
+    s = json.loads((folder / "summary.json").read_text())
+    assert s["simulation"] == {"included": False, "note": note}
+    assert not (folder / "simulation.csv").exists()
+    assert "solver diverged" in (folder / "summary.md").read_text()
+
+
 def test_csv_cells_are_repr_exact():
     values = [0.1, 1 / 3, -2.5e-17, 123456789.123, 0.0]
     text = report.columns_to_csv({"x": np.array(values)})
@@ -302,6 +369,7 @@ def test_csv_cells_are_repr_exact():
     assert report.rows_to_csv([{"a": 1 / 3, "b": True, "c": None, "d": "x,y"}]) == 'a,b,c,d\n0.3333333333333333,true,,"x,y"\n'
     nan_text = report.columns_to_csv({"x": np.array([1.0, math.nan])})
     assert nan_text == "x\n1.0\n\n"
+    assert report.columns_to_csv({"flag": np.array([0, 1])}) == "flag\n0\n1\n"
 
 
 def test_importing_the_report_module_loads_neither_matplotlib_nor_pandas():
