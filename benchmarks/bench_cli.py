@@ -5,7 +5,9 @@
 1. ``excavator-size check`` on the bundled design against ``python -c "import numpy, scipy.optimize"``
    in the same run (target: check under 1.5x the import time). Each is timed ``--repeat`` times,
    interleaved, and the median is reported (the first run warms the file cache and is discarded).
-2. ``excavator-size report`` with every plot, into a temporary folder (target: under 5 s wall).
+2. ``excavator-size report`` with every plot, into a temporary folder (target: under 5 s wall), with
+   ``--no-simulation`` and with the coupled simulation (which runs in a forked process beside the
+   drawing), and ``excavator-size simulate`` alone for reference.
 """
 
 from __future__ import annotations
@@ -63,15 +65,21 @@ def main(argv=None) -> int:
     print(f"ratio check / import                    : {ratio:.2f}x  (target < {CHECK_RATIO_TARGET}x: "
           f"{'met' if ratio < CHECK_RATIO_TARGET else 'NOT met'})")
 
-    times = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for k in range(args.report_repeat):
-            out = Path(tmp) / "report"
-            times.append(wall([exe, "report", "--quiet", "--out", str(out)], env, cwd=tmp))
-        n_png = len(list((Path(tmp) / "report" / "plots").glob("*.png")))
-    r = statistics.median(times)
-    print(f"excavator-size report (all {n_png} plots)    : median {r:7.2f} s   (runs: {', '.join(f'{t:.2f}' for t in times)}; "
-          f"target < {REPORT_TARGET_S:g} s: {'met' if r < REPORT_TARGET_S else 'NOT met'})")
+    for label, extra in (("report, all plots, no simulation", ["--no-simulation"]),
+                         ("report, all plots + coupled simulation", [])):
+        times, n_png = [], 0
+        with tempfile.TemporaryDirectory() as tmp:
+            for _ in range(args.report_repeat):
+                out = Path(tmp) / "report"
+                times.append(wall([exe, "report", "--quiet", "--out", str(out), *extra], env, cwd=tmp))
+            n_png = len(list((Path(tmp) / "report" / "plots").glob("*.png")))
+        r = statistics.median(times)
+        print(f"excavator-size {label} ({n_png} PNG): median {r:5.2f} s (runs: {', '.join(f'{t:.2f}' for t in times)}; "
+              f"target < {REPORT_TARGET_S:g} s: {'met' if r < REPORT_TARGET_S else 'NOT met'})")
+    sim_times = []
+    for _ in range(args.report_repeat):
+        sim_times.append(wall([exe, "simulate", "--quiet", "--format", "json"], env))
+    print(f"excavator-size simulate (thesis Chapter 7 run, alone): median {statistics.median(sim_times):5.2f} s")
     print(f"cpus: {os.cpu_count()}, plot workers: {os.environ.get('EXCAVATOR_SIZE_JOBS', 'auto')}")
     return 0
 

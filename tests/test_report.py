@@ -208,8 +208,8 @@ def test_summary_md_embeds_every_plot_and_the_departures(generated):
 
 def _compare_csv(committed: Path, fresh: Path):
     """Same columns, shape and text; numbers within rtol 1e-9 (platform round-off), except the coupled
-    simulation, an adaptive stiff ODE solve whose step sequence amplifies round-off: there 1e-6 of
-    each column's range."""
+    simulation, an adaptive stiff ODE solve (rtol 1e-6) whose step sequence amplifies round-off:
+    there 1e-5 of each column's range."""
     a = pd.read_csv(committed)
     b = pd.read_csv(fresh)
     ode = committed.name == "simulation.csv"
@@ -221,7 +221,7 @@ def _compare_csv(committed: Path, fresh: Path):
         if numeric(x) and numeric(y) and not pd.api.types.is_bool_dtype(x):
             xa, ya = x.to_numpy(float), y.to_numpy(float)
             scale = float(np.nanmax(np.abs(xa))) if xa.size and np.isfinite(xa).any() else 0.0
-            rtol, atol = (0.0, 1e-6 * scale + 1e-12) if ode else (1e-9, 1e-12)
+            rtol, atol = (0.0, 1e-5 * scale + 1e-12) if ode else (1e-9, 1e-12)
             np.testing.assert_allclose(xa, ya, rtol=rtol, atol=atol, equal_nan=True, err_msg=f"{committed.name}:{c}")
         else:
             assert x.fillna("").astype(str).tolist() == y.fillna("").astype(str).tolist(), f"{committed.name}:{c}"
