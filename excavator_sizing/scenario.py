@@ -1,0 +1,326 @@
+"""Simulation scenario files: TOML in, frozen dataclasses out, SI units inside.
+
+A scenario says what the operator does with the valves and how the coupled excavator simulation
+(:func:`excavator_sizing.simulation.simulate_excavator`) is run: the end time, the supply model, one
+valve command per cylinder, the soil force on/off and the mechanical formulation.  It is parsed with
+:mod:`tomllib` by :func:`load_scenario` with the same rules as the design file: every key carries its
+unit in its name, an unknown key is rejected with a suggestion, a missing required key or a value of
+the wrong type or out of range raises :class:`excavator_sizing.design.DesignError` naming the dotted
+key and the fix.
+
+File format (all tables but ``[scenario]`` and ``[commands.*]`` optional)::
+
+    [scenario]
+    name = "thesis-chapter7"          # required, short name
+    title = "..."                     # optional
+    t_end_s = 5.0                     # required, > 0
+    formulation = "mass-matrix"       # "mass-matrix" (default) | "pads"
+    soil = false                      # true: the design's digging force at the bucket tip
+    output_step_s = 0.002             # uniform output grid step (default 2 ms)
+
+    [supply]
+    model = "constant"                # "constant" (default, thesis 4.1.1) | "compensated" (section 8.2)
+    compensator_band_mpa = 0.5        # compensated only: full to zero stroke band
+    hose_volume_l = 0.5               # compensated only: oil volume of the supply node
+
+    [initial]
+    nudge_mm = 1.0                    # start each cylinder this far inside its retracted range end
+
+    [solver]
+    method = "Radau"                  # "Radau" (default) | "BDF" | "LSODA"
+    rtol = 1e-6
+
+    [commands.boom]                   # one table per cylinder: boom, arm, bucket (all three required)
+    opening = 1.0                     # held opening fraction in [-1, 1]; + extends, - retracts
+    ramp_time_s = 1.0                 # linear ramp 0 -> opening (0: a step)
+    start_s = 0.0                     # ramp start
+    close_at_s = 3.0                  # optional: the valve shuts at this time (omit: held to the end)
+    close_time_s = 0.0                # optional: linear closing time (0: sudden, as the thesis)
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from .design import DATA_DIR, JOINTS, DesignError
+
+SCENARIO_DIR = DATA_DIR / "scenarios"
+DEFAULT_SCENARIO = SCENARIO_DIR / "thesis-chapter7.toml"
+FORMULATIONS = ("mass-matrix", "pads")
+SUPPLY_MODELS = ("constant", "compensated")
+METHODS = ("Radau", "BDF", "LSODA")
+
+
+@dataclass(frozen=True)
+class ValveCommandSpec:
+    """Ramp-hold-close valve command (thesis Fig 7.4): opening fraction as a function of time.
+
+    Attributes
+    ----------
+    opening : float
+        Held opening fraction in [-1, 1] (positive connects supply to the head side: extend).
+    ramp_time_s : float
+        Duration of the linear ramp from 0 to ``opening`` [s] (0: a step).
+    start_s : float
+        Time the ramp starts [s].
+    close_at_s : float or None
+        Time the valve starts to shut [s]; None keeps it open to the end.
+    close_time_s : float
+        Duration of the linear closing [s] (0: the sudden closure of thesis section 7.3).
+    """
+
+    opening: float
+    ramp_time_s: float = 1.0
+    start_s: float = 0.0
+    close_at_s: float | None = None
+    close_time_s: float = 0.0
+
+    def __call__(self, t: float) -> float:
+        """Opening fraction at time ``t`` [s]."""
+        if t <= self.start_s:
+            value = 0.0
+        elif self.ramp_time_s > 0.0 and t < self.start_s + self.ramp_time_s:
+            value = self.opening * (t - self.start_s) / self.ramp_time_s
+        else:
+            value = self.opening
+        if self.close_at_s is not None and t >= self.close_at_s:
+            if self.close_time_s <= 0.0 or t >= self.close_at_s + self.close_time_s:
+                return 0.0
+            value *= 1.0 - (t - self.close_at_s) / self.close_time_s
+        return value
+
+    def breakpoints(self) -> tuple[float, ...]:
+        """Times [s] where the command has a kink or a jump (ramp start/end, closure start/end)."""
+        points = [self.start_s, self.start_s + self.ramp_time_s]
+        if self.close_at_s is not None:
+            points += [self.close_at_s, self.close_at_s + self.close_time_s]
+        return tuple(sorted(set(points)))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A coupled-excavator simulation scenario (thesis Chapter 7), SI units.
+
+    Attributes
+    ----------
+    name, title : str
+        Short name and description.
+    t_end_s : float
+        End time [s].
+    formulation : str
+        "mass-matrix" or "pads".
+    supply : str
+        "constant" (ideal source at the design's supply pressure) or "compensated" (pump with the
+        design's maximum flow, compensator at the supply pressure).
+    compensator_band_pa : float
+        Compensator band [Pa] (compensated supply).
+    hose_volume_m3 : float
+        Supply node volume [m^3] (compensated supply).
+    soil : bool
+        Apply the design's digging force at the bucket tip (:func:`soil.design_tip_force`).
+    output_step_s : float
+        Output sampling step [s].
+    nudge_m : float
+        Start each cylinder this far [m] inside the joint-range end where it is most retracted.
+    method : str
+        solve_ivp method.
+    rtol : float
+        Relative tolerance.
+    commands : tuple of ValveCommandSpec
+        Boom, arm and bucket valve commands.
+    source : str
+        File it was read from.
+    """
+
+    name: str
+    t_end_s: float
+    commands: tuple[ValveCommandSpec, ValveCommandSpec, ValveCommandSpec]
+    title: str = ""
+    formulation: str = "mass-matrix"
+    supply: str = "constant"
+    compensator_band_pa: float = 0.5e6
+    hose_volume_m3: float = 0.5e-3
+    soil: bool = False
+    output_step_s: float = 0.002
+    nudge_m: float = 1.0e-3
+    method: str = "Radau"
+    rtol: float = 1.0e-6
+    source: str = field(default="", compare=False)
+
+    def breakpoints(self) -> tuple[float, ...]:
+        """Command breakpoints strictly inside (0, t_end_s) [s], sorted."""
+        points = {p for c in self.commands for p in c.breakpoints() if 0.0 < p < self.t_end_s}
+        return tuple(sorted(points))
+
+
+# ----------------------------------------------------------------------------- parsing
+
+_REQUIRED = object()
+_SCHEMA: dict[str, dict[str, tuple]] = {
+    # key: (kind, scale to SI, lower bound (kind, value) or None, upper bound or None, default, hint)
+    "scenario": {
+        "name": ("str", None, None, None, _REQUIRED, "a short name"),
+        "title": ("str", None, None, None, "", "a text"),
+        "t_end_s": ("float", 1.0, (">", 0.0), ("<=", 3600.0), _REQUIRED, "an end time in seconds, e.g. 5"),
+        "formulation": ("choice", FORMULATIONS, None, None, "mass-matrix", ""),
+        "soil": ("bool", None, None, None, False, "true or false"),
+        "output_step_s": ("float", 1.0, (">", 0.0), ("<=", 1.0), 0.002, "a time step in seconds, e.g. 0.002"),
+    },
+    "supply": {
+        "model": ("choice", SUPPLY_MODELS, None, None, "constant", ""),
+        "compensator_band_mpa": ("float", 1e6, (">", 0.0), ("<=", 100.0), 0.5, "a pressure band in MPa, e.g. 0.5"),
+        "hose_volume_l": ("float", 1e-3, (">", 0.0), ("<=", 1000.0), 0.5, "a volume in litres, e.g. 0.5"),
+    },
+    "initial": {
+        "nudge_mm": ("float", 1e-3, (">=", 0.0), ("<=", 100.0), 1.0, "a length in mm, e.g. 1"),
+    },
+    "solver": {
+        "method": ("choice", METHODS, None, None, "Radau", ""),
+        "rtol": ("float", 1.0, (">", 0.0), ("<", 1.0), 1.0e-6, "a relative tolerance, e.g. 1e-6"),
+    },
+}
+_COMMAND: dict[str, tuple] = {
+    "opening": ("float", 1.0, (">=", -1.0), ("<=", 1.0), _REQUIRED, "an opening fraction in [-1, 1] (+ extends)"),
+    "ramp_time_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), 1.0, "a time in seconds, 0 or more"),
+    "start_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), 0.0, "a time in seconds, 0 or more"),
+    "close_at_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), None, "a time in seconds, 0 or more"),
+    "close_time_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), 0.0, "a time in seconds, 0 or more"),
+}
+_TOP = ("scenario", "supply", "initial", "solver", "commands")
+
+
+def _suggest(key: str, options) -> str:
+    close = difflib.get_close_matches(key, list(options), n=1, cutoff=0.5)
+    return f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(sorted(options))}"
+
+
+def _reject_unknown(table: Mapping, valid, prefix: str) -> None:
+    for k in table:
+        if k not in valid:
+            where = f"{prefix}.{k}" if prefix else k
+            raise DesignError(where, "unknown key" + _suggest(k, valid))
+
+
+def _table(raw: Mapping, key: str, prefix: str, required: bool) -> Mapping:
+    where = f"{prefix}.{key}" if prefix else key
+    if key not in raw:
+        if required:
+            raise DesignError(where, f"missing table; add a [{where}] section (see data/scenarios/thesis-chapter7.toml)")
+        return {}
+    value = raw[key]
+    if not isinstance(value, dict):
+        raise DesignError(where, f"expected a table, got {type(value).__name__} {value!r}")
+    return value
+
+
+def _value(table: Mapping, key: str, spec: tuple, prefix: str):
+    kind, extra, low, high, default, hint = spec
+    where = f"{prefix}.{key}"
+    if key not in table:
+        if default is _REQUIRED:
+            raise DesignError(where, f"missing; give {hint or 'a value'} (see data/scenarios/thesis-chapter7.toml)")
+        return default * extra if kind == "float" and default is not None else default
+    v = table[key]
+    if kind == "str":
+        if not isinstance(v, str) or not v.strip():
+            raise DesignError(where, f"expected a non-empty text, got {v!r}")
+        return v
+    if kind == "choice":
+        if not isinstance(v, str) or v not in extra:
+            raise DesignError(where, f"must be one of {', '.join(extra)}, got {v!r}")
+        return v
+    if kind == "bool":
+        if not isinstance(v, bool):
+            raise DesignError(where, f"expected true or false, got {type(v).__name__} {v!r}")
+        return v
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise DesignError(where, f"expected a number, got {type(v).__name__} {v!r}; give {hint}")
+    x = float(v)
+    if not math.isfinite(x):
+        raise DesignError(where, f"must be finite, got {v!r}; give {hint}")
+    for bound in (low, high):
+        if bound is None:
+            continue
+        op, limit = bound
+        ok = {">": x > limit, ">=": x >= limit, "<": x < limit, "<=": x <= limit}[op]
+        if not ok:
+            raise DesignError(where, f"must be {op} {limit:g}, got {v!r}; give {hint}")
+    return x * extra
+
+
+def scenario_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Scenario:
+    """Build a :class:`Scenario` from an already-parsed TOML mapping.
+
+    Raises
+    ------
+    DesignError
+        Unknown key (with a suggestion), missing key or table, wrong type or value out of range;
+        the message names the dotted key.
+    """
+    if not isinstance(raw, Mapping):
+        raise DesignError("", f"a scenario must be a table, got {type(raw).__name__}")
+    _reject_unknown(raw, _TOP, "")
+    parsed: dict[str, dict] = {}
+    for section, schema in _SCHEMA.items():
+        table = _table(raw, section, "", section == "scenario")
+        _reject_unknown(table, schema, section)
+        parsed[section] = {k: _value(table, k, spec, section) for k, spec in schema.items()}
+    commands_table = _table(raw, "commands", "", True)
+    _reject_unknown(commands_table, JOINTS, "commands")
+    commands = []
+    for joint in JOINTS:
+        prefix = f"commands.{joint}"
+        table = _table(commands_table, joint, "commands", True)
+        _reject_unknown(table, _COMMAND, prefix)
+        c = {k: _value(table, k, spec, prefix) for k, spec in _COMMAND.items()}
+        if c["close_at_s"] is not None and c["close_at_s"] < c["start_s"]:
+            raise DesignError(f"{prefix}.close_at_s", "must not be before start_s; close the valve after it opens")
+        commands.append(ValveCommandSpec(opening=c["opening"], ramp_time_s=c["ramp_time_s"], start_s=c["start_s"],
+                                         close_at_s=c["close_at_s"], close_time_s=c["close_time_s"]))
+    s, sup = parsed["scenario"], parsed["supply"]
+    if s["output_step_s"] > s["t_end_s"]:
+        raise DesignError("scenario.output_step_s", "must not exceed t_end_s; give a smaller output step")
+    return Scenario(
+        name=s["name"], title=s["title"] or s["name"], t_end_s=s["t_end_s"], commands=tuple(commands),
+        formulation=s["formulation"], supply=sup["model"], compensator_band_pa=sup["compensator_band_mpa"],
+        hose_volume_m3=sup["hose_volume_l"], soil=s["soil"], output_step_s=s["output_step_s"],
+        nudge_m=parsed["initial"]["nudge_mm"], method=parsed["solver"]["method"], rtol=parsed["solver"]["rtol"],
+        source=source)
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """Load and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The TOML scenario file; None loads ``data/scenarios/thesis-chapter7.toml`` (thesis Chapter 7).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    DesignError
+        With a one-line message naming the dotted key and the fix.
+    """
+    p = Path(path) if path is not None else DEFAULT_SCENARIO
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise DesignError("", f"scenario file {p} not found; give an existing file (see data/scenarios/)") from None
+    except (IsADirectoryError, PermissionError) as exc:
+        raise DesignError("", f"cannot read scenario file {p}: {exc.strerror}") from None
+    try:
+        raw = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise DesignError("", f"scenario file {p} is not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError("", f"scenario file {p} is not valid TOML: {exc}") from None
+    return scenario_from_mapping(raw, str(p))
