@@ -38,7 +38,7 @@ import math
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -250,7 +250,6 @@ class ReportData:
     simulation: object = None
     simulation_note: str = ""
     overrides: tuple = ()
-    extras: dict = field(default_factory=dict)
 
 
 def collect(design, result, check=None, simulation=None, overrides=(), simulation_note="") -> ReportData:
@@ -280,21 +279,27 @@ def collect(design, result, check=None, simulation=None, overrides=(), simulatio
 # ----------------------------------------------------------------------------- plots
 
 
-def _mpl():
-    """matplotlib's Figure class, imported on first use (never at module import)."""
-    import matplotlib
+RC = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8, "axes.grid": True,
+      "grid.alpha": 0.3, "savefig.dpi": 100, "figure.dpi": 100}
 
-    matplotlib.rcParams.update({"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8,
-                                "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 100, "figure.dpi": 100})
+
+def _mpl():
+    """A figure factory, imported on first use (never at module import): matplotlib's object API
+    on the Agg canvas (no pyplot, no global figure state, no display needed)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    return Figure
+    def new_figure(figsize):
+        fig = Figure(figsize=figsize)
+        FigureCanvasAgg(fig)
+        return fig
+
+    return new_figure
 
 
 def _figure(width_in: float, height_in: float, nrows: int = 1, sharex: bool = False, title_lines: int = 1):
     """A figure with fixed margins in inches (cheaper than a layout engine: one draw per save)."""
-    Figure = _mpl()
-    fig = Figure(figsize=(width_in, height_in))
+    fig = _mpl()((width_in, height_in))
     top = 0.28 + 0.18 * title_lines
     gap = 0.12 if sharex else 0.55
     fig.subplots_adjust(left=0.85 / width_in, right=1 - 0.2 / width_in, bottom=0.5 / height_in,
@@ -634,8 +639,7 @@ def plot_arm(data, path):
     panel_w = 3.7
     panel_h = float(np.clip(panel_w * span[1] / span[0], 2.0, 6.0))
     width, height = 2 * panel_w + 1.3, 2 * panel_h + 2.0
-    Figure = _mpl()
-    fig = Figure(figsize=(width, height))
+    fig = _mpl()((width, height))
     fig.subplots_adjust(left=0.9 / width, right=1 - 0.25 / width, bottom=0.55 / height, top=1 - 1.15 / height,
                         wspace=0.15, hspace=0.3 / panel_h * 1.6)
     axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
@@ -671,9 +675,8 @@ def _sim_grid(data, path, title, left, right=None):
     cols = _sim_columns(data)
     t = np.asarray(cols["time_s"])
     ncols = 1 if right is None else 2
-    Figure = _mpl()
     width, height = 7.5 if ncols == 1 else 9.0, 7.2
-    fig = Figure(figsize=(width, height))
+    fig = _mpl()((width, height))
     fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - 0.46 / height,
                         hspace=0.12 * 3 / (height - 0.96), wspace=0.3)
     axes = np.asarray(fig.subplots(3, ncols, sharex=True)).reshape(3, ncols)
@@ -781,8 +784,11 @@ def plot_list(data: ReportData):
 
 
 def draw(name: str, data: ReportData, path: Path) -> None:
-    """Call a drawing function by name (so tests can replace one)."""
-    globals()[name](data, path)
+    """Call a drawing function by name (so tests can replace one), with the report's style."""
+    import matplotlib
+
+    with matplotlib.rc_context(RC):
+        globals()[name](data, path)
 
 
 # ----------------------------------------------------------------------------- tables
@@ -992,7 +998,7 @@ def _write_tables(data: ReportData, folder: Path) -> list[str]:
     return files
 
 
-def _write_timeseries(data: ReportData, folder: Path, progress, step, total) -> list[str]:
+def _write_timeseries(data: ReportData, folder: Path) -> list[str]:
     (folder / "timeseries").mkdir()
     files = []
     for (load, case), cols in data.series.items():
@@ -1156,7 +1162,7 @@ def write_report(design, result, target, check=None, simulation=None, progress=N
             progress("writing the tables", 0, total)
             files.extend(_write_tables(data, tmp))
             progress("writing the time series", 1, total)
-            files.extend(_write_timeseries(data, tmp, progress, 1, total))
+            files.extend(_write_timeseries(data, tmp))
 
         drawn = _draw_all(data, plots, tmp / "plots", progress, 2, total, tables)
         if pending is not None:
