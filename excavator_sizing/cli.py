@@ -546,7 +546,8 @@ Exit codes: 0 every limit is met, 1 a limit fails, 2 bad input.
 @_design_option
 @click.option("--basis", type=click.Choice(("hydraulic", "mechanical")), default=None,
               help="Power basis to gate on (default: sizing.power_basis of the design, normally hydraulic).")
-@_format_option
+@click.option("--format", "-f", "fmt", type=click.Choice(("text", "json")), default="text", show_default=True,
+              help="text: one line per limit; json: the verdict and every limit, machine-readable.")
 @_common_options
 def check(design_path, basis, fmt, sets, quiet):
     """The CI gate: does the design stay within engine power, pump and valve ratings and supply pressure?
@@ -554,8 +555,6 @@ def check(design_path, basis, fmt, sets, quiet):
     Prints one line per limit (only failed ones with --quiet), each with its margin, and exits
     0 when every limit is met, 1 when one fails, 2 on bad input. Does not load the plotting stack.
     """
-    if fmt == "csv":
-        raise InputError("--format", "check prints text or json; use --format text or --format json")
     design = _load(design_path, sets)
     result = _sizing().check_design(design, basis=basis)
     limits = _rows(result.limits)

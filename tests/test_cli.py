@@ -145,8 +145,10 @@ def test_bad_design_files_exit_2(tmp_path):
     one_line_error(run("check", "--design", str(tmp_path)), "cannot read")
 
 
-def test_check_rejects_csv_format():
-    one_line_error(run("check", "--format", "csv"), "--format")
+def test_check_formats_are_text_and_json():
+    one_line_error(run("check", "--format", "csv"), "--format", "text", "json")
+    text = run("check", "--format", "text", *PASSING)
+    assert text.exit_code == 0 and text.stdout.startswith("ok ")
 
 
 # ----------------------------------------------------------------------------- real subprocesses
