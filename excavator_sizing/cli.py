@@ -769,6 +769,7 @@ Examples:
   excavator-size simulate                                # thesis Chapter 7 scenario
   excavator-size simulate --scenario my-run.toml --format csv > run.csv
   excavator-size simulate --formulation pads --t-end 2 --format json
+  excavator-size simulate --out sim/                     # simulation.csv, summary.json, Figs 7.4-7.8
 """)
 @_design_option
 @click.option("--scenario", "scenario_path", metavar="FILE", default=None,
@@ -776,9 +777,11 @@ Examples:
 @click.option("--formulation", type=click.Choice(("mass-matrix", "pads")), default=None,
               help="Mechanical formulation (default: the scenario's, normally mass-matrix).")
 @click.option("--t-end", "t_end", type=float, default=None, metavar="S", help="End time [s] (default: the scenario's).")
+@click.option("--out", "-o", "out", metavar="DIR", default=None,
+              help="Also write a folder (atomically, like report): simulation.csv, summary.json, plots of Figs 7.4-7.8.")
 @_format_option
 @_common_options
-def simulate(design_path, scenario_path, formulation, t_end, fmt, sets, quiet):
+def simulate(design_path, scenario_path, formulation, t_end, out, fmt, sets, quiet):
     """Coupled hydraulic-mechanical forward simulation of the machine (thesis Chapter 7).
 
     table: the run's facts per cylinder; csv: every time sample on stdout; json: the run summary.
@@ -787,9 +790,16 @@ def simulate(design_path, scenario_path, formulation, t_end, fmt, sets, quiet):
     if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
         raise InputError("--t-end", f"must be a positive number of seconds, got {t_end!r}")
     design = _load(design_path, sets)
+    if out is not None:
+        from . import report as rp
+
+        rp.check_target(Path(out))  # refuse early, before the run
     with _progress(quiet) as progress:
         progress("simulating the coupled machine", 0, 1)
         result = sim.simulate_excavator(design, scenario_path, formulation=formulation, t_end_s=t_end)
+        if out is not None:
+            folder = rp.write_simulation(design, result, Path(out), overrides=sets, progress=progress)
+            _info(quiet, f"wrote {folder}/ (simulation.csv, summary.json, plots/)")
     if fmt == "csv":
         from .report import columns_to_csv
 

@@ -38,6 +38,7 @@ import math
 import os
 import shutil
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -225,6 +226,24 @@ def _swap_into_place(tmp: Path, target: Path) -> None:
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+@contextmanager
+def atomic_folder(target: Path, kind: str, design_name: str):
+    """Yield a temporary folder beside ``target`` (with the marker file); rename it onto ``target``
+    when the block completes, remove it when the block raises (KeyboardInterrupt included)."""
+    target = check_target(Path(target))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{target.name}-", dir=target.parent))
+    try:
+        os.chmod(tmp, 0o777 & ~_umask())
+        _write_text(tmp / MARKER, json.dumps({"tool": TOOL, "version": __version__, "kind": kind,
+                                              "design": design_name}) + "\n")
+        yield tmp
+        _swap_into_place(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 # ----------------------------------------------------------------------------- data for the report
@@ -1143,18 +1162,13 @@ def write_report(design, result, target, check=None, simulation=None, progress=N
         Why the simulation is missing (or a remark on it), recorded in the summaries.
     """
     target = check_target(Path(target))
-    parent = target.parent
-    parent.mkdir(parents=True, exist_ok=True)
     progress = progress or (lambda *a, **k: None)
     progress("collecting the results", 0, None)
     pending = simulation if isinstance(simulation, Background) else None
     data = collect(design, result, check, None if pending else simulation, overrides, simulation_note)
     plots = plot_list(data)
     total = 3 + len(plots) + (len(SIMULATION_PLOTS) if pending else 0)
-    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{target.name}-", dir=parent))
-    try:
-        os.chmod(tmp, 0o777 & ~_umask())
-        _write_text(tmp / MARKER, json.dumps({"tool": TOOL, "version": __version__, "design": design.name}) + "\n")
+    with atomic_folder(target, "report", design.name) as tmp:
         (tmp / "plots").mkdir()
         files: list[str] = []
 
@@ -1179,10 +1193,6 @@ def write_report(design, result, target, check=None, simulation=None, progress=N
         _write_text(tmp / "summary.json", json.dumps(summary_dict(data, files), indent=2, allow_nan=False) + "\n")
         _write_text(tmp / "summary.md", summary_markdown(data, plots))
         progress("renaming into place", total, total)
-        _swap_into_place(tmp, target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return target
 
 
@@ -1240,3 +1250,30 @@ def generate(design, target, overrides=(), progress=None, simulate=True):
         if background is not None:
             background.cancel()
     return folder, result, check, note
+
+
+def write_simulation(design, simulation, target, overrides=(), progress=None) -> Path:
+    """Write one coupled simulation into a folder, atomically: ``simulation.csv``, ``summary.json``
+    (the run's facts) and the thesis Chapter 7 plots (``plots/fig7-*.png``). Returns the folder."""
+    progress = progress or (lambda *a, **k: None)
+    data = ReportData(design=design, result=None, check=None, series={}, initial={}, design_bores={}, thesis=[],
+                      free_case="", dig_case="", catalogue_bores_m=np.zeros(0), simulation=simulation,
+                      overrides=tuple(overrides))
+    total = 2 + len(SIMULATION_PLOTS)
+    with atomic_folder(Path(target), "simulation", design.name) as tmp:
+        (tmp / "plots").mkdir()
+        files = ["simulation.csv"]
+
+        def table():
+            progress("writing simulation.csv", 0, total)
+            _write_text(tmp / "simulation.csv", columns_to_csv(_sim_columns(data)))
+
+        files += [f"plots/{f}" for f in _draw_all(data, SIMULATION_PLOTS, tmp / "plots", progress, 1, total, table)]
+        files.append("summary.json")
+        summary = {"tool": {"name": TOOL, "version": __version__},
+                   "design": {"name": design.name, "title": design.title, "source": _source_label(design),
+                              "sha256": design.sha256, "overrides": list(overrides)},
+                   "simulation": _simulation_summary(data), "files": files}
+        _write_text(tmp / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
+        progress("renaming into place", total, total)
+    return Path(target)

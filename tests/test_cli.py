@@ -382,3 +382,20 @@ def test_simulate_bad_input():
     _needs_simulation()
     one_line_error(run("simulate", "--scenario", "no-such-scenario.toml"), "no-such-scenario.toml")
     one_line_error(run("simulate", "--t-end", "0"), "--t-end")
+
+
+def test_simulate_out_folder(tmp_path):
+    _needs_simulation()
+    out = tmp_path / "sim"
+    r = run("simulate", "--t-end", "0.2", "--out", str(out), "--quiet", "--format", "json")
+    assert r.exit_code == 0, r.output
+    assert (out / report.MARKER).is_file() and (out / "summary.json").is_file()
+    df = pd.read_csv(out / "simulation.csv")
+    assert df["time_s"].iloc[-1] == pytest.approx(0.2)
+    assert {p.name for p in (out / "plots").glob("*.png")} == {p[0] for p in report.SIMULATION_PLOTS}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["simulation"]["included"] and summary["design"]["name"] == "jkuat-backhoe"
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "keep.txt").write_text("x")
+    one_line_error(run("simulate", "--t-end", "0.2", "--out", str(foreign)), "not an excavator-size report")
