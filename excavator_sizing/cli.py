@@ -508,13 +508,17 @@ def report(design_path, out, simulate, sets, quiet):
     def _terminate(signum, frame):  # SIGTERM: unwind, so that the temporary folder is removed
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread: leave signals alone
+        previous = None
     try:
         with _progress(quiet) as progress:
             path, _, check_result, note = rp.generate(design, target, overrides=sets, progress=progress,
                                                       simulate=simulate)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     if simulate and note:
         _info(quiet, f"note: simulation not included: {note}")
     verdict = "PASS" if check_result.passed else "FAIL"

@@ -983,8 +983,11 @@ def summary_markdown(data: ReportData, plots) -> str:
               "- `thesis_comparison.csv`: each headline number of the thesis beside this tool's.",
               "- `soil.csv`: N_w, N_c, N_q against the slip angle beta.",
               f"- `timeseries/<load>-<CASE>.csv` (load `free` or `digging`, CASE one of the eight): one row per time "
-              f"sample at the catalogue bores; columns: {', '.join(f'`{c}`' for c in TIMESERIES_COLUMNS)}, then extras.",
-              "", "## Assumptions of the design file", ""]
+              f"sample at the catalogue bores; columns: {', '.join(f'`{c}`' for c in TIMESERIES_COLUMNS)}, then extras."]
+    if data.simulation is not None:
+        lines.append("- `simulation.csv`: the coupled simulation, one row per output sample (angles, rates, piston "
+                     "positions and velocities, chamber pressures, flows, valve openings, supply flow and pressure).")
+    lines += ["", "## Assumptions of the design file", ""]
     lines += [f"- {a}" for a in d.assumptions] or ["None recorded."]
     return "\n".join(lines) + "\n"
 
