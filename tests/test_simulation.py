@@ -301,3 +301,365 @@ def test_cavitation_and_relief_limits():
     bound = relief + AA * limited.velocity_m_s.max() / gradient
     assert relief < limited.rod_pressure_pa.max() <= bound
     assert bound - relief < 0.15 * relief
+
+
+# =========================================================================== coupled excavator
+# Thesis Chapters 5.3 and 7 (section 8.2): three valve-controlled cylinders on the boom-arm-bucket
+# chain.  The default scenario is data/scenarios/thesis-chapter7.toml: ramp to the held opening over
+# 1 s, all three cylinders extending, the bucket valve shut suddenly at 3 s.
+import dataclasses  # noqa: E402
+
+import excavator_sizing as es  # noqa: E402
+from excavator_sizing import dynamics, kinematics, soil  # noqa: E402
+from excavator_sizing import hydraulics as hy  # noqa: E402
+from excavator_sizing.design import DesignError  # noqa: E402
+from excavator_sizing.scenario import load_scenario, scenario_from_mapping  # noqa: E402
+
+JOINTS = ("boom", "arm", "bucket")
+CONTRACT = ["time_s"] + [f"{j}_{k}" for j in JOINTS for k in (
+    "angle_rad", "rate_rad_s", "piston_position_m", "piston_velocity_m_s", "head_pressure_Pa", "rod_pressure_Pa",
+    "flow_m3_s", "spool_opening")] + ["supply_flow_m3_s", "supply_pressure_Pa"]
+
+
+@pytest.fixture(scope="module")
+def design():
+    return es.load_design()
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario()
+
+
+@pytest.fixture(scope="module")
+def default_run(design, scenario):
+    return sim.simulate_excavator(design, scenario)
+
+
+@pytest.fixture(scope="module")
+def pads_run(design, scenario):
+    return sim.simulate_excavator(design, scenario, formulation="pads")
+
+
+def test_fast_dynamics_matches_library(design):
+    """The scalar M(q), h(q, qd) and cylinder kinematics of the RHS against dynamics/kinematics/soil."""
+    model = sim.ExcavatorModel(design)
+    rng = np.random.default_rng(7)
+    ranges = es.joint_ranges(design)
+    for _ in range(100):
+        q = rng.uniform(ranges[:, 0], ranges[:, 1])
+        qd = rng.normal(size=3) * 2.0
+        tip = soil.design_tip_force(design, q[None])[0]
+        m00, m01, m02, m11, m12, m22, *h = model.mass_bias(*q, *qd, tip=tuple(tip))
+        mass = np.array([[m00, m01, m02], [m01, m11, m12], [m02, m12, m22]])
+        ref_mass = dynamics.mass_matrix(design, q[None])[0]
+        ref_bias = dynamics.bias_torques(design, q[None], qd[None], tip[None])[0]
+        assert np.max(np.abs(mass - ref_mass)) <= 1e-9 * np.max(np.abs(ref_mass))
+        assert np.max(np.abs(np.array(h) - ref_bias)) <= 1e-9 * np.max(np.abs(ref_bias))
+        np.testing.assert_allclose(model.tip_force(q.sum()), tip, rtol=1e-12, atol=1e-9)
+        lengths = kinematics.cylinder_lengths(design, q[None])[0]
+        jac = kinematics.cylinder_jacobians(design, q[None])[0]
+        for j in range(3):
+            length, r, dr = model.cylinder(j, q[j])
+            assert length == pytest.approx(lengths[j], abs=1e-12)
+            assert r == pytest.approx(jac[j], abs=1e-12)
+            e = 1e-5
+            qp, qm = q.copy(), q.copy()
+            qp[j] += e
+            qm[j] -= e
+            fd = (kinematics.cylinder_jacobians(design, qp[None])[0, j]
+                  - kinematics.cylinder_jacobians(design, qm[None])[0, j]) / (2 * e)
+            assert dr == pytest.approx(fd, rel=1e-6, abs=1e-8)
+
+
+@pytest.mark.parametrize("supply", ["constant", "compensated"])
+def test_fused_hydraulics_and_jacobian_match_bank_functions(design, supply):
+    """The per-state fused hydraulics equal the colleague's bank functions; the analytic pressure
+    columns of the mass-matrix Jacobian equal central differences of the RHS."""
+    bank, fluid = sim.excavator_hydraulics(design)
+    hyd = sim._Hydraulics(bank, fluid, sim.excavator_supply(design, supply))
+    rng = np.random.default_rng(1)
+    for _ in range(500):
+        x = rng.uniform(-1e-4, 0.35, 3)
+        v = rng.normal(size=3) * 0.3
+        pa, pb = rng.uniform(-1.2e5, 3.6e7, 3), rng.uniform(-1.2e5, 3.6e7, 3)
+        ps = rng.uniform(1e6, 1.8e7)
+        fractions = rng.uniform(-1.2, 1.2, 3)
+        fractions[rng.uniform(size=3) < 0.2] = 0.0
+        dpa, dpb, force, drawn = hyd.scalar(x, v, pa, pb, ps, list(fractions))
+
+        def col(a):
+            return np.asarray(a, float).reshape(3, 1)
+
+        flows, ref_dpa, ref_dpb, ref_force = hyd.evaluate(col(x), col(v), col(pa), col(pb), ps, col(fractions))
+        for got, ref in ((dpa, ref_dpa), (dpb, ref_dpb), (force, ref_force)):
+            np.testing.assert_allclose(got, ref.ravel(), rtol=1e-11, atol=1e-12 * np.abs(ref).max())
+        assert drawn == pytest.approx(flows.supply_flow_m3_s.sum(), rel=1e-12, abs=1e-18)
+        if supply == "compensated":
+            assert hyd.scalar_supply_rate(ps, drawn) == pytest.approx(float(hyd.supply_rate(ps, drawn)),
+                                                                        rel=1e-10, abs=1e-6)
+    system = sim._MassMatrixSystem(sim.ExcavatorModel(design), hyd, soil=False)
+    ranges = es.joint_ranges(design)
+    for _ in range(20):
+        q = rng.uniform(ranges[:, 0], ranges[:, 1])
+        y = system.initial_state(q, rng.normal(size=3) * 0.3, rng.uniform(1e5, 2e7, 3), rng.uniform(1e5, 2e7, 3),
+                                 rng.uniform(1.40e7, 1.449e7))
+        fractions = list(rng.uniform(-1, 1, 3))
+        jac = system.jacobian(y, fractions)
+        for c in range(6, system.n):
+            h = max(abs(y[c]) * 1e-7, 1.0)
+            yp, ym = y.copy(), y.copy()
+            yp[c] += h
+            ym[c] -= h
+            ref = (system.rhs(yp, fractions) - system.rhs(ym, fractions)) / (2 * h)
+            np.testing.assert_allclose(jac[:, c], ref, rtol=1e-5, atol=1e-7 * np.abs(ref).max() + 1e-300)
+
+
+def test_scenario_file_parsing_and_errors():
+    s = load_scenario()
+    assert s.name == "thesis-chapter7" and s.t_end_s == 5.0 and s.formulation == "mass-matrix"
+    assert s.supply == "constant" and not s.soil and s.output_step_s == 0.002
+    assert s.nudge_m == pytest.approx(1e-3) and s.compensator_band_pa == pytest.approx(0.5e6)
+    assert [c.ramp_time_s for c in s.commands] == [1.0, 1.0, 1.0]
+    assert s.commands[2].close_at_s == 3.0 and s.commands[0].close_at_s is None
+    assert s.breakpoints() == (1.0, 3.0)
+    bucket = s.commands[2]
+    assert bucket(0.0) == 0.0 and bucket(0.5) == pytest.approx(bucket.opening / 2) and bucket(2.0) == bucket.opening
+    assert bucket(3.0) == 0.0 and bucket(4.0) == 0.0
+
+    def raw(**changes):
+        base = {"scenario": {"name": "x", "t_end_s": 2.0},
+                "commands": {j: {"opening": 0.5} for j in JOINTS}}
+        for dotted, value in changes.items():
+            *path, last = dotted.split("__")
+            node = base
+            for p in path:
+                node = node.setdefault(p, {})
+            if value is None:
+                node.pop(last)
+            else:
+                node[last] = value
+        return base
+
+    assert scenario_from_mapping(raw()).commands[1].opening == 0.5
+    cases = [
+        (raw(scenario__t_end=5.0), "scenario.t_end", "did you mean 't_end_s'"),
+        (raw(commands__arm__openin=0.3), "commands.arm.openin", "did you mean 'opening'"),
+        (raw(commands__arm__opening=None), "commands.arm.opening", "missing"),
+        (raw(scenario__t_end_s="5"), "scenario.t_end_s", "expected a number"),
+        (raw(scenario__soil="yes"), "scenario.soil", "true or false"),
+        (raw(scenario__formulation="pad"), "scenario.formulation", "must be one of"),
+        (raw(commands__bucket__opening=1.5), "commands.bucket.opening", "<= 1"),
+        (raw(supply__model="pump"), "supply.model", "must be one of"),
+    ]
+    for mapping, key, text in cases:
+        with pytest.raises(DesignError) as info:
+            scenario_from_mapping(mapping)
+        assert info.value.key == key and text in str(info.value), (key, str(info.value))
+    no_bucket = raw()
+    del no_bucket["commands"]["bucket"]
+    with pytest.raises(DesignError) as info:
+        scenario_from_mapping(no_bucket)
+    assert info.value.key == "commands.bucket"
+
+
+def test_start_pose_and_initial_equilibrium(design, default_run):
+    """Each joint starts at the end of its range where its cylinder is most retracted, 1 mm inside,
+    held at rest by the initial chamber pressures (no initial jerk)."""
+    ranges = es.joint_ranges(design)
+    lengths = kinematics.cylinder_lengths(design, ranges.T)  # row 0: all lower ends, row 1: upper ends
+    retracted = np.minimum(lengths[0], lengths[1])
+    start = kinematics.cylinder_lengths(design, default_run.q[:1])[0]
+    np.testing.assert_allclose(start, retracted + 1e-3, atol=1e-9)
+    # boom and arm ranges end where the cylinder is fully closed: x0 = nudge
+    np.testing.assert_allclose(default_run.piston_position_m[0, :2], 1e-3, atol=1e-9)
+    # valves shut: without leakage the pose is held exactly; with it the links creep by the
+    # laminar leakage across the pistons, Q = C_ip (p_A - p_B), i.e. v = C_ip p_A / A_p (< 0.1 mm/s)
+    held = sim.simulate_excavator(design, None, t_end_s=0.2, commands=[0.0, 0.0, 0.0], leakage=False)
+    assert np.max(np.abs(held.qd)) < 1e-6 and np.max(np.abs(held.q - held.q[0])) < 1e-7
+    creep = sim.simulate_excavator(design, None, t_end_s=0.2, commands=[0.0, 0.0, 0.0])
+    bound = 0.0
+    for j, c in enumerate(design.cylinders):
+        c_ip = hy.internal_leakage_conductance_m3_s_pa(c.bore_m, c.radial_clearance_m, c.piston_length_m,
+                                                      design.fluid.dynamic_viscosity_pa_s)
+        dp = abs(creep.head_pressure_pa[0, j] - creep.rod_pressure_pa[0, j])
+        bound = max(bound, 2.0 * c_ip * dp / c.annulus_area_m2)  # factor 2: the start transient's overshoot
+    assert 0.0 < np.max(np.abs(creep.piston_velocity_m_s)) < bound
+
+
+def test_default_run_contract_and_summary(default_run):
+    cols = default_run.columns()
+    assert list(cols)[: len(CONTRACT)] == CONTRACT
+    t = cols["time_s"]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(5.0) and np.allclose(np.diff(t), 0.002)
+    assert all(np.shape(v) == t.shape for v in cols.values())
+    summary = default_run.to_summary()
+    assert summary["tolerances"]["rtol"] == 1e-6 and summary["n_rhs_evaluations"] > 0
+    assert summary["run_time_s"] > 0 and summary["formulation"] == "mass-matrix"
+    assert set(summary["events"]) == set(JOINTS)
+    assert cols["bucket_spool_opening"][t.searchsorted(2.99)] > 0 and cols["bucket_spool_opening"][t >= 3.0].max() == 0
+
+
+def test_arm_finishes_first_bucket_stopped_boom_last(default_run):
+    """Thesis Fig 7.7 (regions A-D): the arm, the least loaded with the shorter stroke, completes its
+    stroke first (B), the bucket is still moving when its valve shuts at 3 s (C), the boom finishes
+    last (D); and with the same command the heavier-loaded boom gets less flow than the arm."""
+    ev = default_run.events
+    t_arm, t_boom = ev["arm"]["extended"], ev["boom"]["extended"]
+    print(f"\nend stops reached: arm {t_arm:.3f} s, boom {t_boom:.3f} s; bucket valve shut at 3 s")
+    assert t_arm < 3.0 < t_boom < 5.0
+    assert ev["bucket"]["extended"] is None
+    t = default_run.time_s
+    v = default_run.piston_velocity_m_s
+    assert v[t.searchsorted(2.99), 2] > 0.05                      # bucket moving until the closure
+    held = (t >= 3.2) & (t < t_boom)
+    assert np.max(np.abs(v[held, 2])) < 5e-3                      # and stopped after it,
+    x_bucket = default_run.piston_position_m[t >= 3.2, 2]
+    assert np.ptp(x_bucket) < 2e-3                                # ringing in place when the boom hits
+    both = (t > 1.2) & (t < t_arm - 0.05)
+    q_boom, q_arm = default_run.flow_m3_s[both, 0], default_run.flow_m3_s[both, 1]
+    print(f"mean flows with equal commands: boom {q_boom.mean() * 6e4:.2f} L/min, arm {q_arm.mean() * 6e4:.2f} L/min")
+    assert np.all(q_boom < q_arm)
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_link_stops_at_its_end_stop_and_head_pressure_reaches_supply(default_run, joint):
+    """Boom and arm stop when their pistons reach the stroke: afterwards the piston stays within
+    0.1 mm of the stroke (the contact penetration at full force is F/k = 46 kN / 1e9 N/m = 46 um),
+    piston and link are at rest, and the stalled head pressure rises to the supply pressure (2 %)."""
+    name = JOINTS[joint]
+    t_stop = default_run.events[name]["extended"]
+    t = default_run.time_s
+    after = t >= t_stop + 0.25
+    stroke = default_run.stroke_m[joint]
+    x = default_run.piston_position_m[after, joint]
+    assert np.max(np.abs(x - stroke)) < 1e-4
+    # at rest, except for the micro-vibration (well inside the 0.1 mm) in the 0.2 s after another
+    # link's impact: the bucket's stop at 3 s, the other cylinder's end stop
+    quiet = after.copy()
+    for other in (3.0, default_run.events[JOINTS[1 - joint]]["extended"]):
+        quiet &= ~((t >= other) & (t <= other + 0.2))
+    assert np.max(np.abs(default_run.piston_velocity_m_s[quiet, joint])) < 1e-3
+    assert np.max(np.abs(default_run.qd[quiet, joint])) < 1e-2
+    assert np.max(np.abs(default_run.piston_velocity_m_s[t >= 4.8, joint])) < 1e-4
+    assert np.all(default_run.end_stop[after, joint])
+    head = default_run.head_pressure_pa[after, joint]
+    supply = default_run.supply_pressure_pa[after]
+    print(f"\n{name}: stalled head pressure {head.min() / 1e6:.3f}-{head.max() / 1e6:.3f} MPa (supply 14.5 MPa)")
+    assert np.all(np.abs(head - supply) <= 0.02 * supply)
+
+
+def test_stopping_the_bucket_perturbs_boom_velocity_and_flow(design, scenario):
+    """Section 7.3: the sudden bucket stop at 3 s is felt by the boom.  The same run with the bucket
+    valve left open is the reference.  Before 3 s the two runs differ only by solver noise (the
+    step sequences differ): bounded by 1e-4 of the boom's steady velocity and flow.  After 3 s the
+    difference must exceed 5 % of the steady boom velocity and 1 % of its steady flow: a physical
+    interaction, at least a hundred times the noise bound."""
+    t_end = 3.5
+    closed = sim.simulate_excavator(design, scenario, t_end_s=t_end)
+    cmds = list(scenario.commands)
+    cmds[2] = dataclasses.replace(cmds[2], close_at_s=None)
+    open_ = sim.simulate_excavator(design, scenario, t_end_s=t_end, commands=cmds)
+    t = closed.time_s
+    steady = (t > 2.0) & (t < 2.7)
+    v_ref = np.mean(closed.piston_velocity_m_s[steady, 0])
+    q_ref = np.mean(closed.flow_m3_s[steady, 0])
+    dv = np.abs(closed.piston_velocity_m_s[:, 0] - open_.piston_velocity_m_s[:, 0])
+    dq = np.abs(closed.flow_m3_s[:, 0] - open_.flow_m3_s[:, 0])
+    before, after = t < 3.0, t >= 3.0
+    print(f"\nboom velocity change: before 3 s {dv[before].max():.1e} m/s, after {dv[after].max():.4f} m/s "
+          f"(steady {v_ref:.4f}); boom flow change: before {dq[before].max():.1e}, after {dq[after].max():.2e} m3/s "
+          f"(steady {q_ref:.2e})")
+    assert dv[before].max() < 1e-4 * v_ref and dq[before].max() < 1e-4 * q_ref
+    assert dv[after].max() > 0.05 * v_ref and dq[after].max() > 0.01 * q_ref
+
+
+def test_closed_valves_conserve_total_energy(design):
+    """Valves closed, no friction or leakage: kinetic (links through M(q), pistons m_p (r qd)^2 / 2) +
+    potential + exact oil energy (hydraulics.compressed_oil_energy_j) is conserved to 1e-6 of the
+    stored (kinetic + oil) energy over 1 s of coupled oscillation.  Computed from the output with
+    the library's dynamics and kinematics, independently of the RHS."""
+    ranges = es.joint_ranges(design)
+    q0 = ranges.mean(axis=1)
+    pa0, pb0 = sim.static_holding_pressures(design, q0)
+    run = sim.simulate_excavator(design, None, t_end_s=1.0, commands=[0.0, 0.0, 0.0], initial_q=q0,
+                                 initial_qd=[0.05, -0.08, 0.1], initial_pressures_pa=(pa0 + 5e6, pb0 + 5e6),
+                                 friction=False, leakage=False, method="DOP853", rtol=1e-10,
+                                 atol=np.array([1e-12] * 3 + [1e-10] * 3 + [1e-3] * 6), output_step_s=0.001)
+    q, qd = run.q, run.qd
+    cyl = list(design.cylinders)
+    mass = dynamics.mass_matrix(design, q)
+    jac = kinematics.cylinder_jacobians(design, q)
+    piston = np.array([c.piston_rod_mass_kg for c in cyl])
+    kinetic = 0.5 * np.einsum("ni,nij,nj->n", qd, mass, qd) + 0.5 * np.sum(piston * (jac * qd) ** 2, axis=1)
+    points = kinematics.link_points(design, q)
+    potential = design.gravity_m_s2 * sum(link.mass_kg * points[g][:, 1] for link, g in zip(design.links, ("G2", "G3", "G4")))
+    x = kinematics.cylinder_lengths(design, q) - np.array([c.closed_length_m for c in cyl])
+    area_a = np.array([c.piston_area_m2 for c in cyl])
+    area_b = np.array([c.annulus_area_m2 for c in cyl])
+    vol_a = np.array([c.head_dead_volume_m3 for c in cyl]) + area_a * x
+    vol_b = np.array([c.rod_dead_volume_m3 for c in cyl]) + area_b * (np.array([c.stroke_m for c in cyl]) - x)
+    beta = design.fluid.bulk_modulus_pa
+    oil = (hy.compressed_oil_energy_j(vol_a, run.head_pressure_pa, beta).sum(axis=1)
+           + hy.compressed_oil_energy_j(vol_b, run.rod_pressure_pa, beta).sum(axis=1))
+    energy = kinetic + potential + oil
+    scale = kinetic[0] + oil[0]
+    drift = np.max(np.abs(energy - energy[0])) / scale
+    print(f"\ncoupled free oscillation: energy drift {drift:.1e} of {scale:.3f} J; "
+          f"kinetic {kinetic.min():.4f}-{kinetic.max():.4f} J")
+    assert drift < 1e-6
+    assert np.max(np.abs(energy - energy[0])) < 1e-6 * kinetic.max()  # also against the kinetic swing
+    assert kinetic.min() < 0.05 * kinetic.max()                 # a real exchange of energy
+    assert np.all((x > 0) & (x < np.array([c.stroke_m for c in cyl])))  # no end stop touched
+    assert run.head_pressure_pa.min() > 1e6 and run.rod_pressure_pa.max() < 35e6
+
+
+def test_pad_formulation_agrees_with_mass_matrix(default_run, pads_run):
+    """Thesis section 5.3 against section 8.2.  The pads (200 Hz, damping ratio 0.5) add a static
+    compliance: the boom foot pin A carries about 2 kN on k = 14.66 kg (2 pi 200 Hz)^2 = 2.3e7 N/m,
+    a 0.09 mm shift, which at the boom cylinder's 0.2-0.3 m lever is 3-4e-4 rad of boom angle for
+    the same piston position (the offset measured while the boom is stalled); away from impacts
+    the joint angles must agree to 1e-3 rad.  In the 0.3 s after an end-stop impact or the bucket's
+    sudden stop the impact passes through the pads instead of rigidly, which shifts the lightly
+    damped oil-column ringing it excites (amplitude 2-5 mrad) in phase: there the bound is 5e-3 rad
+    (0.3 deg).  The end-stop times agree to 5 ms."""
+    t = default_run.time_s
+    assert np.array_equal(t, pads_run.time_s)
+    dq = np.abs(default_run.q - pads_run.q)
+    impacts = [default_run.events["arm"]["extended"], 3.0, default_run.events["boom"]["extended"]]
+    near = np.zeros(t.size, bool)
+    for ti in impacts:
+        near |= (t >= ti - 0.01) & (t <= ti + 0.3)
+    print(f"\nmax |q_pads - q_mass_matrix| [rad]: overall {np.round(dq.max(axis=0), 5)}, away from impacts "
+          f"{np.round(dq[~near].max(axis=0), 6)}; run time mass-matrix {default_run.run_time_s:.2f} s "
+          f"({default_run.n_rhs_evaluations} RHS), pads {pads_run.run_time_s:.2f} s ({pads_run.n_rhs_evaluations} RHS)")
+    assert dq[~near].max() < 1e-3
+    assert dq.max() < 5e-3
+    for j in ("boom", "arm"):
+        assert pads_run.events[j]["extended"] == pytest.approx(default_run.events[j]["extended"], abs=5e-3)
+
+
+def test_compensated_pump_sags_when_demand_exceeds_max_flow(design, scenario):
+    """Section 8.2: three valves opened to 20 % ask (at 14.5 MPa) for about 2.5x the pump's 65 L/min;
+    the compensated pump then runs at full stroke, delivers Q_max, and the supply pressure sags below
+    the compensator band, so the cylinders move slower than on the ideal source."""
+    cmds = [sim.ValveCommandSpec(opening=0.2, ramp_time_s=0.2) for _ in JOINTS]
+    common = dict(t_end_s=0.8, commands=cmds)
+    ideal = sim.simulate_excavator(design, scenario, supply="constant", **common)
+    pump = sim.simulate_excavator(design, scenario, supply="compensated", **common)
+    q_max = design.pump.max_flow_m3_s
+    t = ideal.time_s
+    demand = ideal.supply_flow_m3_s
+    window = (t > 0.4) & (t < 0.8)
+    assert np.all(demand[window] > 1.5 * q_max)
+    band = scenario.compensator_band_pa
+    print(f"\ncompensated pump: ideal-source demand {demand[window].min() * 6e4:.0f}-{demand[window].max() * 6e4:.0f} "
+          f"L/min vs Q_max {q_max * 6e4:.0f} L/min; supply pressure {pump.supply_pressure_pa[window].min() / 1e6:.2f}-"
+          f"{pump.supply_pressure_pa[window].max() / 1e6:.2f} MPa")
+    assert np.all(pump.supply_pressure_pa[window] < design.pump.supply_pressure_pa - band)
+    np.testing.assert_allclose(pump.supply_flow_m3_s[window], q_max, rtol=1e-9)
+    drawn = pump.flow_m3_s[window].sum(axis=1)
+    np.testing.assert_allclose(drawn, q_max, rtol=0.02)
+    assert np.all(pump.piston_velocity_m_s[window] < ideal.piston_velocity_m_s[window])
+    # before the valves open far enough the compensator holds the setting
+    assert np.all(pump.supply_pressure_pa[t < 0.005] > design.pump.supply_pressure_pa - band)
