@@ -35,6 +35,7 @@ File format (all tables but ``[scenario]`` and ``[commands.*]`` optional)::
     ramp_time_s = 1.0                 # linear ramp 0 -> opening (0: a step)
     start_s = 0.0                     # ramp start
     close_at_s = 3.0                  # optional: the valve shuts at this time (omit: held to the end)
+    hold_s = 2.0                      # optional instead of close_at_s: hold this long after the ramp, then shut
     close_time_s = 0.0                # optional: linear closing time (0: sudden, as the thesis)
 """
 
@@ -189,6 +190,7 @@ _COMMAND: dict[str, tuple] = {
     "ramp_time_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), 1.0, "a time in seconds, 0 or more"),
     "start_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), 0.0, "a time in seconds, 0 or more"),
     "close_at_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), None, "a time in seconds, 0 or more"),
+    "hold_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), None, "a duration in seconds, 0 or more"),
     "close_time_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), 0.0, "a time in seconds, 0 or more"),
 }
 _TOP = ("scenario", "supply", "initial", "solver", "commands")
@@ -210,7 +212,8 @@ def _table(raw: Mapping, key: str, prefix: str, required: bool) -> Mapping:
     where = f"{prefix}.{key}" if prefix else key
     if key not in raw:
         if required:
-            raise DesignError(where, f"missing table; add a [{where}] section (see data/scenarios/thesis-chapter7.toml)")
+            raise DesignError(where, f"missing table; add a [{where}] section "
+                                     "(see data/scenarios/thesis-chapter7.toml)")
         return {}
     value = raw[key]
     if not isinstance(value, dict):
@@ -278,6 +281,10 @@ def scenario_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> 
         table = _table(commands_table, joint, "commands", True)
         _reject_unknown(table, _COMMAND, prefix)
         c = {k: _value(table, k, spec, prefix) for k, spec in _COMMAND.items()}
+        if c["hold_s"] is not None:
+            if c["close_at_s"] is not None:
+                raise DesignError(f"{prefix}.hold_s", "give close_at_s or hold_s, not both")
+            c["close_at_s"] = c["start_s"] + c["ramp_time_s"] + c["hold_s"]
         if c["close_at_s"] is not None and c["close_at_s"] < c["start_s"]:
             raise DesignError(f"{prefix}.close_at_s", "must not be before start_s; close the valve after it opens")
         commands.append(ValveCommandSpec(opening=c["opening"], ramp_time_s=c["ramp_time_s"], start_s=c["start_s"],

@@ -1,12 +1,20 @@
-"""Forward dynamics of valve-controlled hydraulic cylinders (thesis Sections 4.1-4.3).
+"""Forward dynamics of valve-controlled hydraulic cylinders (thesis Sections 4.1-4.3) and of the
+coupled excavator (Chapters 5.3 and 7, section 8.2).
 
 The building blocks are vectorised over a *bank* of cylinders that share one
 supply node: :class:`CylinderBank` holds per-cylinder parameter arrays, and
 :func:`bank_chamber_flows`, :func:`bank_pressure_rates` and
 :func:`bank_piston_forces_n` give the valve/leakage/relief flows, the chamber
 pressure rates and the piston forces for given piston positions and
-velocities.  A mechanical model (the single-piston mass here, the coupled
-excavator later) supplies the positions and velocities.
+velocities.  A mechanical model (the single-piston mass, or the boom-arm-bucket
+chain of :func:`simulate_excavator`) supplies the positions and velocities.
+
+The coupled model (second half of this file): :func:`simulate_excavator` runs a
+scenario (:mod:`excavator_sizing.scenario`, default
+``data/scenarios/thesis-chapter7.toml``) in the mass-matrix formulation
+(M(q) qdd + h = tau with the pistons reflected through r19-r21) or the thesis's
+pad elements, and returns an :class:`ExcavatorSimulation`.  Its own tolerances
+are stated in :func:`simulate_excavator`.
 
 Simulations use :func:`scipy.integrate.solve_ivp` with a stiff method
 ('Radau' by default), a finite-difference Jacobian with the circuit's sparsity
@@ -1850,6 +1858,12 @@ class ExcavatorSimulation:
         retracted (x = 0) end stop (None: never), from solve_ivp's event location.
     stroke_m : tuple of float
         Strokes of the cylinders [m].
+    left_joint_range_s : dict
+        Per joint, the first time [s] its angle left the design's joint range by more than 1e-3 rad
+        (None: never).  The bucket's range is clipped at a 30 deg transmission angle inside its
+        cylinder's stroke; beyond it a bucket valve held open drives the four-bar towards its toggle
+        (L_max = 830 mm at theta4 near -160 deg, short of the 880 mm full stroke), a pose the design
+        does not allow: results past this time are outside the design's assumptions.
     """
 
     time_s: np.ndarray
@@ -1879,6 +1893,7 @@ class ExcavatorSimulation:
     n_lu_decompositions: int
     events: dict
     stroke_m: tuple
+    left_joint_range_s: dict = dataclasses.field(default_factory=dict)
 
     def columns(self) -> dict:
         """Flat table of the issue's contract: ``time_s``; per cylinder j in boom, arm, bucket
@@ -1924,7 +1939,6 @@ class ExcavatorSimulation:
         response metrics the tests use (stroke completion, stall pressure, flows, supply sag)."""
         t = self.time_s
         ps = self.supply_pressure_pa
-        ramp_end = t <= 1.0
         per = {}
         completion = self.stroke_completion_times_s()
         for i, j in enumerate(JOINT_NAMES):
@@ -1947,8 +1961,8 @@ class ExcavatorSimulation:
                 "peak_head_pressure_Pa": float(self.head_pressure_pa[:, i].max()),
                 "peak_rod_pressure_Pa": float(self.rod_pressure_pa[:, i].max()),
                 "min_pressure_Pa": float(min(self.head_pressure_pa[:, i].min(), self.rod_pressure_pa[:, i].min())),
+                "left_joint_range_s": self.left_joint_range_s[j],
             }
-        del ramp_end
         return {
             "design": self.design_name,
             "scenario": self.scenario_name,
@@ -2071,6 +2085,7 @@ def simulate_excavator(
     method: str | None = None,
     rtol: float | None = None,
     atol=None,
+    max_step_s: float = np.inf,
     friction: bool = True,
     leakage: bool = True,
     pad_frequency_hz: float = PAD_FREQUENCY_HZ,
@@ -2124,7 +2139,9 @@ def simulate_excavator(
         Apply the design's digging force at the bucket tip (:func:`soil.design_tip_force`); None
         takes the scenario's.
     commands : sequence of 3, optional
-        Valve commands replacing the scenario's: :class:`ValveCommandSpec`, constants or f(t).
+        Valve commands replacing the scenario's: :class:`ValveCommandSpec`, constants or f(t)
+        (only :class:`ValveCommandSpec` tells the integrator its breakpoints; for a callable with
+        kinks or jumps give ``max_step_s``).
     initial_q, initial_qd : array_like (3,), optional
         Start pose [rad] and rates [rad/s]; default :func:`retracted_start_pose` at rest.
     initial_pressures_pa : (p_A (3,), p_B (3,)), optional
@@ -2133,6 +2150,8 @@ def simulate_excavator(
         Output grid step [s]; None takes the scenario's.
     method, rtol, atol : optional
         Solver method, relative and absolute tolerances (see above).
+    max_step_s : float, optional
+        Largest solver step [s] (default unbounded: the breakpoints do the job).
     friction, leakage : bool, optional
         False zeroes the piston friction / internal leakage (energy checks).
     pad_frequency_hz, pad_damping_ratio : float, optional
@@ -2229,7 +2248,7 @@ def simulate_excavator(
         inside = grid[(grid >= a) & ((grid < b) | last)]
         t_eval = np.unique(np.concatenate([inside, [b]]))
         solver = _DenseRadau if method == "Radau" and sparsity is None else method
-        sol = solve_ivp(rhs, (a, b), y0, method=solver, t_eval=t_eval, rtol=rtol, atol=atol_used,
+        sol = solve_ivp(rhs, (a, b), y0, method=solver, t_eval=t_eval, rtol=rtol, atol=atol_used, max_step=max_step_s,
                         events=event_funcs, **options)
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed on [{a:g}, {b:g}] s: {sol.message}")
@@ -2278,4 +2297,14 @@ def simulate_excavator(
         supply_flow_m3_s=np.asarray(hyd.pump_flow(ps, drawn), float), supply_pressure_pa=np.asarray(ps, float),
         formulation=formulation, supply_model=supply_name, design_name=design.name, scenario_name=scenario.name,
         soil=soil, tolerances=tolerances, run_time_s=run_time, n_rhs_evaluations=counter[0],
-        n_jacobian_evaluations=n_jac, n_lu_decompositions=n_lu, events=events, stroke_m=tuple(model.stroke_m))
+        n_jacobian_evaluations=n_jac, n_lu_decompositions=n_lu, events=events, stroke_m=tuple(model.stroke_m),
+        left_joint_range_s=_left_range(design, t_out, st["q"]))
+
+
+def _left_range(design, t, q, tolerance_rad: float = 1e-3) -> dict:
+    ranges = kinematics.joint_ranges(design)
+    out = {}
+    for i, j in enumerate(JOINT_NAMES):
+        outside = np.flatnonzero((q[:, i] < ranges[i, 0] - tolerance_rad) | (q[:, i] > ranges[i, 1] + tolerance_rad))
+        out[j] = float(t[outside[0]]) if outside.size else None
+    return out

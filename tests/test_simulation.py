@@ -442,6 +442,10 @@ def test_scenario_file_parsing_and_errors():
         return base
 
     assert scenario_from_mapping(raw()).commands[1].opening == 0.5
+    held = scenario_from_mapping(raw(commands__arm__hold_s=1.5, commands__arm__ramp_time_s=0.5))
+    assert held.commands[1].close_at_s == 2.0
+    with pytest.raises(DesignError, match="not both"):
+        scenario_from_mapping(raw(commands__arm__hold_s=1.5, commands__arm__close_at_s=2.0))
     cases = [
         (raw(scenario__t_end=5.0), "scenario.t_end", "did you mean 't_end_s'"),
         (raw(commands__arm__openin=0.3), "commands.arm.openin", "did you mean 'opening'"),
@@ -497,6 +501,7 @@ def test_default_run_contract_and_summary(default_run):
     assert summary["tolerances"]["rtol"] == 1e-6 and summary["n_rhs_evaluations"] > 0
     assert summary["run_time_s"] > 0 and summary["formulation"] == "mass-matrix"
     assert set(summary["events"]) == set(JOINTS)
+    assert all(summary["cylinders"][j]["left_joint_range_s"] is None for j in JOINTS)
     assert cols["bucket_spool_opening"][t.searchsorted(2.99)] > 0 and cols["bucket_spool_opening"][t >= 3.0].max() == 0
 
 
@@ -593,7 +598,8 @@ def test_closed_valves_conserve_total_energy(design):
     piston = np.array([c.piston_rod_mass_kg for c in cyl])
     kinetic = 0.5 * np.einsum("ni,nij,nj->n", qd, mass, qd) + 0.5 * np.sum(piston * (jac * qd) ** 2, axis=1)
     points = kinematics.link_points(design, q)
-    potential = design.gravity_m_s2 * sum(link.mass_kg * points[g][:, 1] for link, g in zip(design.links, ("G2", "G3", "G4")))
+    potential = design.gravity_m_s2 * sum(link.mass_kg * points[g][:, 1]
+                                          for link, g in zip(design.links, ("G2", "G3", "G4")))
     x = kinematics.cylinder_lengths(design, q) - np.array([c.closed_length_m for c in cyl])
     area_a = np.array([c.piston_area_m2 for c in cyl])
     area_b = np.array([c.annulus_area_m2 for c in cyl])
