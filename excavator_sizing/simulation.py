@@ -1190,8 +1190,8 @@ class _DenseRadau(Radau):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        if issparse(self.J):
-            return
+        if issparse(getattr(self, "J", None)) or not hasattr(self, "solve_lu"):
+            return  # sparse Jacobian, or a scipy whose Radau no longer has these hooks: keep its own
         real = get_lapack_funcs(("getrf", "getrs"), (np.zeros(1),))
         cplx = get_lapack_funcs(("getrf", "getrs"), (np.zeros(1, dtype=complex),))
 
@@ -1555,12 +1555,23 @@ class _PadSystem:
     States [X, Y, phi per link (9), U, V, omega per link (9), piston x_p (3), v_p (3), p_A (3), p_B (3),
     (p_s)]: X, Y the link's centre of mass in the base frame, phi its absolute angle (theta2,
     theta2 + theta3, theta2 + theta3 + theta4), U, V, omega their rates (the translational momenta
-    are m U, m V).  Pads: at each pin (A, C, D) a spring-damper on the gap between the two bodies'
-    pin points, k = m (2 pi f)^2 with m the mass of the distal link and f = ``pad_frequency_hz``;
-    between each piston and its linkage, k = m_p (2 pi f)^2 on x_p - (L_j - L_closed).  Dampers
-    c = 2 zeta sqrt(k m).  Cylinders across one joint act at their two pins along their axis; the
-    bucket cylinder, driving the massless four-bar, acts as the torque pair +-r21 F between arm and
-    bucket with L(theta4) of the exact four-bar (theta4 from the two bodies' angles).
+    are m U, m V).  Each pad is tuned so that the mass riding on it oscillates at f =
+    ``pad_frequency_hz``: k = m (2 pi f)^2, damper c = 2 zeta sqrt(k m).
+
+    * At each pin (A, C, D) a spring-damper on the gap between the two bodies' pin points, m the
+      mass of the distal link (14.66, 13.92, 15.37 kg: k = 2.2-2.4e7 N/m at 200 Hz).
+    * Between each piston (a mass on the cylinder axis, position x_p) and its linkage, on
+      x_p - (L_j - L_closed), m the link inertia the piston carries,
+      :func:`reflected_link_inertia_kg` (1300-1900 kg: k = 2-3e9 N/m).  Not the piston's own 3 kg:
+      the piston sits on the far stiffer oil and end stop, so k = m_p (2 pi f)^2 (4-6e6 N/m) would
+      leave the link swinging on the pad at about 7.5 Hz, inside the band the thesis cares about
+      (measured: a persistent 7.5 Hz oscillation and 0.011 rad from the mass-matrix result).
+
+    The pad force acts on both pins of the cylinder, equal and opposite along its axis (the piston
+    is a one-dimensional mass in the cylinder, as in the mass-matrix formulation, where it adds
+    m_p r_j^2 to M_jj only); the bucket cylinder, driving the massless four-bar, acts as the
+    torque pair +-r21 F between arm and bucket with L(theta4) of the exact four-bar (theta4 from
+    the two bodies' angles).  The pads start pre-loaded by the static pin and cylinder forces.
     """
 
     name = "pads"
@@ -2108,17 +2119,22 @@ def simulate_excavator(
     thesis's bond graph exactly (section 8.2).
     "pads": the thesis's Karnopp-Margolis fix (section 5.3): free links and pistons tied by stiff
     spring-dampers tuned to ``pad_frequency_hz`` (200 Hz) with damping ratio ``pad_damping_ratio``
-    (0.5), see :class:`_PadSystem`.
+    (0.5), see :class:`_PadSystem`.  End stops: the colleague's 1e9 N/m contact with the damping
+    made critical for the link inertia the piston carries (:func:`critical_end_stop_damping`).
 
     Solver and tolerances
     ---------------------
-    ``scipy.integrate.solve_ivp``, Radau by default (the scenario's ``solver.method``), with the
-    sparsity pattern of the Jacobian (``jac_sparsity``) for the finite-difference Jacobian;
-    ``rtol`` = 1e-6 (the scenario's) and absolute tolerances 1e-8 rad (angles), 1e-6 rad/s (rates),
-    1 Pa (pressures); in the pads formulation 1e-9 m (link and piston positions), 1e-8 rad,
-    1e-6 m/s and rad/s, 1 Pa.  The run is integrated piecewise between the command breakpoints (ramp
-    ends, valve closures), so no step straddles a kink or the sudden closure; the output is the
-    solver's dense solution sampled on the uniform grid of ``output_step_s`` (2 ms).
+    ``scipy.integrate.solve_ivp``, Radau by default (the scenario's ``solver.method``);
+    ``rtol`` = 1e-6 (the scenario's) and absolute tolerances 1e-8 rad (angles), 1e-5 rad/s (rates),
+    100 Pa (pressures, 7e-6 of the supply); in the pads formulation 1e-9 m (link centres and
+    pistons), 1e-8 rad, 1e-5 m/s and rad/s, 100 Pa.  On the default scenario this reproduces a
+    run at rtol 1e-8 (1e-10 rad, 1e-8 rad/s, 0.01 Pa) to 3e-7 rad in the joint angles, 1e-5 m/s in
+    the piston velocities and 8e-4 MPa in the pressures.  The mass-matrix formulation passes a
+    dense Jacobian: forward differences in q, qd and analytic pressure columns
+    (:meth:`_MassMatrixSystem.jacobian`); the pads formulation gives ``jac_sparsity``.  The run is
+    integrated piecewise between the command breakpoints (ramp ends, valve closures), so no step
+    straddles a kink or the sudden closure; the output is the solver's dense solution sampled on
+    the uniform grid of ``output_step_s`` (2 ms).  End-stop events are located by solve_ivp.
 
     Parameters
     ----------
