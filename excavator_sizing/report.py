@@ -1033,6 +1033,16 @@ def _write_timeseries(data: ReportData, folder: Path) -> list[str]:
 _CHILD_DATA: ReportData | None = None
 
 
+def _worker_signals() -> None:
+    """In a forked worker: ignore SIGINT and SIGTERM. The parent handles Ctrl-C and SIGTERM (also
+    when they reach the whole process group) and then stops its workers itself: the drawing pool
+    is shut down, the background simulation killed; a worker whose parent died reads EOF and exits."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def _draw_child(func: str, path: str) -> str:
     """Worker side of the parallel drawing (forked: the data is inherited, not pickled)."""
     draw(func, _CHILD_DATA, Path(path))
@@ -1070,7 +1080,8 @@ def _draw_all(data: ReportData, plots, folder: Path, progress, first: int, total
 
     _CHILD_DATA = data
     try:
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork"),
+                                 initializer=_worker_signals) as pool:
             futures = [pool.submit(_draw_child, func, str(folder / fname)) for fname, _, _, func in plots]
             try:
                 side_work()
@@ -1123,12 +1134,13 @@ class Background:
 
     def cancel(self) -> None:
         if self._proc.is_alive():
-            self._proc.terminate()
+            self._proc.kill()  # the worker ignores SIGTERM (see _worker_signals)
         self._proc.join()
         self._recv.close()
 
 
 def _background_main(conn, fn, args):
+    _worker_signals()
     try:
         value = (True, fn(*args))
     except BaseException as exc:  # noqa: BLE001 - sent back to the parent

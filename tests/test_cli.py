@@ -399,3 +399,41 @@ def test_simulate_out_folder(tmp_path):
     foreign.mkdir()
     (foreign / "keep.txt").write_text("x")
     one_line_error(run("simulate", "--t-end", "0.2", "--out", str(foreign)), "not an excavator-size report")
+
+
+def test_console_script_interrupted_by_a_signal(tmp_path):
+    """SIGTERM, then Ctrl-C (SIGINT), sent to the whole process group mid-report: exit 130, the
+    previous report untouched, no temporary folder, no worker left running, no traceback. (On a
+    machine so fast that the report finished before the signal, it must then be whole.)"""
+    import signal
+    import time
+
+    exe = console_script()
+    env = {**os.environ, "NO_COLOR": "1"}
+    out = tmp_path / "r"
+    subprocess.run([exe, "report", "--quiet", "--no-simulation", "--out", str(out)], check=True, env=env)
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        text = (out / "summary.json").read_text()
+        (out / "summary.json").write_text(text.replace('"verdict"', f'"verdict{sig.name}"', 1))  # mark it
+        marked = (out / "summary.json").read_bytes()
+        p = subprocess.Popen([exe, "report", "--out", str(out)], env=env, stderr=subprocess.PIPE, text=True,
+                             start_new_session=True, cwd=tmp_path)
+        time.sleep(1.2)
+        os.killpg(p.pid, sig)
+        err = p.communicate(timeout=60)[1]
+        assert "Traceback" not in err, err
+        assert sorted(x.name for x in tmp_path.iterdir()) == ["r"], "a temporary folder was left behind"
+        if p.returncode == 130:
+            assert (out / "summary.json").read_bytes() == marked, "the previous report was modified"
+            assert "interrupted" in err
+        else:  # finished before the signal arrived
+            assert p.returncode == 0 and (out / "summary.md").is_file()
+        deadline = time.time() + 5
+        while time.time() < deadline:
+            try:
+                os.killpg(p.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail(f"worker processes are still running after {sig.name}")
