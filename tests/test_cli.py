@@ -292,15 +292,16 @@ def test_trajectory_formats():
 
 @pytest.fixture(scope="module")
 def cli_report(tmp_path_factory):
-    """`excavator-size report` with no arguments in a fresh folder: writes reports/jkuat-backhoe/ there."""
+    """`excavator-size report` with no arguments in a fresh folder: writes reports/jkuat-backhoe/ there.
+
+    Three plots and no simulation keep it quick: the full report is tested in test_report.py."""
     cwd = tmp_path_factory.mktemp("cwd")
-    runner = CliRunner()
-    old = os.getcwd()
-    os.chdir(cwd)
-    try:
-        r = runner.invoke(main, ["report"], env={"NO_COLOR": "1"})
-    finally:
-        os.chdir(old)
+    keep = tuple(p for p in report.PLOTS if p[3] in ("plot_soil", "plot_flows", "plot_arm"))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(cwd)
+        mp.setattr(report, "PLOTS", keep)
+        mp.setattr(report, "run_simulation", lambda design, progress=None: (None, "skipped in this test"))
+        r = CliRunner().invoke(main, ["report"], env={"NO_COLOR": "1"})
     return cwd, r
 
 
@@ -314,7 +315,7 @@ def test_report_default_folder_and_quiet_progress(cli_report):
     # not a terminal: no progress bar, only the closing line (after a note if the simulation is missing)
     lines = r.stderr.strip().splitlines()
     assert "wrote report" in lines[-1] and "summary.md" in lines[-1]
-    assert all(ln.startswith("note: simulation not included") for ln in lines[:-1]) and len(lines) <= 2
+    assert lines[:-1] == ["note: simulation not included: skipped in this test"]
     assert not ANSI.search(r.output)
     assert sorted(p.name for p in (cwd / "reports").iterdir()) == ["jkuat-backhoe"]
 
