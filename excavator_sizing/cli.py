@@ -682,15 +682,14 @@ def soil(design_path, curve, fmt, sets, quiet):
     """The soil wedge model (thesis section 3.1.3): cutting and slip angles, N-factors, digging force."""
     import numpy as np
 
-    from .soil import n_factors, soil_factors
+    from .soil import n_factor_curve, soil_factors
 
     design = _load(design_path, sets)
     sf = soil_factors(design)
     if curve:
-        beta = np.linspace(np.deg2rad(1.0), np.deg2rad(89.0), 177)
-        nw, nc, nq = n_factors(beta, sf["alpha_rad"], design.soil.internal_friction_rad, design.soil.rake_angle_rad,
-                               design.soil.soil_tool_friction_rad)
-        data = {"beta_rad": beta, "beta_deg": np.degrees(beta), "N_w": nw, "N_c": nc, "N_q": nq}
+        c = n_factor_curve(design)
+        data = {"beta_rad": c["beta_rad"], "beta_deg": np.degrees(c["beta_rad"]), "N_w": c["N_w"], "N_c": c["N_c"],
+                "N_q": c["N_q"]}
         rows = [dict(zip(data, vals)) for vals in zip(*(_plain(v) for v in data.values()))]
         _emit(rows, fmt, f"N-factors against slip angle (alpha = {np.degrees(sf['alpha_rad']):.2f} deg), {design.name}",
               json_obj=data)

@@ -287,8 +287,10 @@ def collect(design, result, check=None, simulation=None, overrides=(), simulatio
     if check is None:
         check = sizing.check_design(design)
     thesis = list(getattr(result, "thesis_comparison", None) or [])
-    if not thesis and hasattr(sizing, "thesis_comparison"):
-        thesis = sizing.thesis_comparison(design, result)
+    if not thesis:
+        from .simulation import arm_cylinder_response_time_s
+
+        thesis = sizing.thesis_comparison(design, result, response_time_s=arm_cylinder_response_time_s(design))
     return ReportData(design=design, result=result, check=check, series=result.timeseries, initial=initial,
                       design_bores=own, thesis=_rows(thesis), free_case=free_case, dig_case=dig_case,
                       catalogue_bores_m=bores, simulation=simulation, simulation_note=simulation_note,

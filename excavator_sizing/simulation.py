@@ -2324,3 +2324,26 @@ def _left_range(design, t, q, tolerance_rad: float = 1e-3) -> dict:
         outside = np.flatnonzero((q[:, i] < ranges[i, 0] - tolerance_rad) | (q[:, i] > ranges[i, 1] + tolerance_rad))
         out[j] = float(t[outside[0]]) if outside.size else None
     return out
+
+
+def arm_cylinder_response_time_s(design, t_end_s: float = 0.02, band: float = 0.05) -> float:
+    """Response time [s] of the unloaded arm cylinder with its valve fully open (thesis Figs 4.15-4.16).
+
+    The design's arm cylinder, valve, fluid and supply; chambers start at tank pressure. The
+    response time is when the piston velocity enters, for good, a band of +- ``band`` around its
+    final value (the thesis quotes about 0.002 s for "the cylinder states", undefined further).
+    """
+    cyl, val, fl = design.cylinders.arm, design.valves, design.fluid
+    t_eval = np.linspace(0.0, t_end_s, 4001)
+    run = simulate_single_cylinder(
+        valve_command=1.0, t_end_s=t_end_s, t_eval_s=t_eval, bore_m=cyl.bore_m, rod_m=cyl.rod_m,
+        stroke_m=cyl.stroke_m, piston_length_m=cyl.piston_length_m, piston_rod_mass_kg=cyl.piston_rod_mass_kg,
+        radial_clearance_m=cyl.radial_clearance_m, head_dead_volume_m3=cyl.head_dead_volume_m3,
+        rod_dead_volume_m3=cyl.rod_dead_volume_m3, supply_pressure_pa=design.pump.supply_pressure_pa,
+        port_radius_m=val.port_radius_m, discharge_coefficient=val.discharge_coefficient, dead_band_m=val.dead_band_m,
+        density_kg_m3=fl.density_kg_m3, bulk_modulus_pa=fl.bulk_modulus_pa,
+        dynamic_viscosity_pa_s=fl.dynamic_viscosity_pa_s, vapour_pressure_pa=fl.vapour_pressure_pa,
+        relief_pressure_pa=val.max_pressure_pa)
+    v_final = run.velocity_m_s[-1]
+    outside = np.nonzero(np.abs(run.velocity_m_s - v_final) > band * abs(v_final))[0]
+    return float(run.time_s[outside[-1] + 1]) if outside.size else 0.0

@@ -26,7 +26,7 @@ from . import power as pw
 from .design import DATA_DIR, JOINTS, Design, DesignError
 from .dynamics import joint_torques
 from .kinematics import cylinder_jacobians, cylinder_lengths, joint_ranges
-from .soil import n_factors, soil_factors, tip_force_components
+from .soil import n_factor_curve, n_factors, soil_factors, tip_force_components
 from .trajectory import plan
 
 MOTION_CASES = ("EEE", "EER", "ERE", "REE", "ERR", "RER", "RRE", "RRR")
@@ -58,6 +58,14 @@ def catalogue(name: str, series: str) -> np.ndarray:
         raise DesignError("sizing.bore_catalogue" if name == "bores.csv" else "sizing.port_catalogue",
                           f"no {series!r} series in data/catalogues/{name}")
     return np.array(sizes)
+
+
+def inches(name: str, series: str, size_m: float) -> float:
+    """The catalogue's own inch value of a size (avoids mm / 25.4 round-off such as 3.0000000000000004)."""
+    for s, size, inch in _read_catalogue(name):
+        if s == series and size == size_m:
+            return inch
+    return size_m / INCH_M
 
 
 def round_up(value_m: float, sizes_m: np.ndarray, above_m: float = 0.0):
@@ -527,7 +535,7 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
             "peak_push_force_N": push, "peak_pull_force_N": pull, "peak_force_N": max(push, pull),
             "critical_case": k_crit[1], "critical_load": k_crit[0],
             "optimal_bore_mm": d_opt * 1e3, "optimal_bore_full_area_mm": d_full * 1e3,
-            "catalogue_bore_mm": d_cat * 1e3, "catalogue_bore_in": d_cat / INCH_M,
+            "catalogue_bore_mm": d_cat * 1e3, "catalogue_bore_in": inches("bores.csv", design.sizing.bore_catalogue, d_cat),
             "bore_catalogue": design.sizing.bore_catalogue,
             "peak_pressure_at_catalogue_bore_Pa": peak_pressure_pa(allf, d_cat, cyl.rod_m, rule),
             "buckling_load_N": p_cr, "buckling_factor": buckling,
@@ -559,7 +567,7 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
             raise SizingError("sizing.port_catalogue", f"the {j} valve needs a {2*r_opt*1e3:.2f} mm port, larger than any "
                               f"{design.sizing.port_catalogue} catalogue port; choose another catalogue")
         cyl_rows[i].update({"optimal_port_radius_mm": r_opt * 1e3, "catalogue_port_diameter_mm": d_port * 1e3,
-                            "catalogue_port_diameter_in": d_port / INCH_M, "peak_flow_m3_s": float(np.max(np.abs(q)))})
+                            "catalogue_port_diameter_in": inches("ports.csv", design.sizing.port_catalogue, d_port), "peak_flow_m3_s": float(np.max(np.abs(q)))})
         dp_axis = np.linspace(0.0, ps, 200)
         valve_curves[j] = {"flow_m3_s": np.abs(q), "valve_drop_pa": dpv, "characteristic_drop_pa": dp_axis,
                            "characteristic_optimal_m3_s": valve_characteristic_m3_s(dp_axis, r_opt, cd, rho),
@@ -604,10 +612,7 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
 
     # ---- soil
     sf = soil_factors(design)
-    beta = np.linspace(np.deg2rad(1.0), np.deg2rad(89.0), 177)
-    nw, nc, nq = n_factors(beta, sf["alpha_rad"], design.soil.internal_friction_rad, design.soil.rake_angle_rad,
-                           design.soil.soil_tool_friction_rad)
-    soil_curve = {"beta_rad": beta, "N_w": nw, "N_c": nc, "N_q": nq}
+    soil_curve = n_factor_curve(design)
     crit = {load: next(r["case"] for r in sweep if r["load"] == load and r["critical"]) for load in LOADS}
     result = SizingResult(
         design_name=design.name, cycle_time_s=t_cycle, initial_cycle_time_s=t_init, area_rule=rule, basis=gate,
@@ -786,5 +791,5 @@ def thesis_comparison(design: Design, result: SizingResult, response_time_s: flo
                      max(c["catalogue_port_diameter_in"] for c in result.cylinders), "rounded up from this tool's radius"))
     if response_time_s is not None:
         rows.append(_row("unloaded arm cylinder response, valve fully open", "s", THESIS["response_time_s"], response_time_s,
-                         "dead volumes and piston mass are assumptions; time to 95 % of the steady piston speed"))
+                         "dead volumes and piston mass are assumptions; time after which the piston speed stays within 5 % of its final value (the thesis does not define its 0.002 s)"))
     return rows

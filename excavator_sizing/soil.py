@@ -411,3 +411,17 @@ def design_tip_force(design, q):
     q = np.atleast_2d(np.asarray(q, float))
     force = soil_factors(design)["force_N"]
     return tip_force_components(force, design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad, q.sum(axis=1))
+
+
+def n_factor_curve(design, n=177, bounds_rad=(np.deg2rad(1.0), np.deg2rad(89.0))):
+    """N-factors against slip angle for a design's soil (Eqs 3.35-3.37; the curve of Figure 3.9).
+
+    Returns a dict of arrays ``beta_rad``, ``N_w``, ``N_c``, ``N_q`` at the cutting angle the
+    design uses (``soil.cutting_angle_deg`` or alpha_c of Eq 3.38).
+    """
+    s = design.soil
+    alpha = s.cutting_angle_rad if s.cutting_angle_rad is not None else critical_cutting_angle(
+        s.soil_tool_friction_rad, s.rake_angle_rad)
+    beta = np.linspace(bounds_rad[0], bounds_rad[1], n)
+    nw, nc, nq = n_factors(beta, alpha, s.internal_friction_rad, s.rake_angle_rad, s.soil_tool_friction_rad)
+    return {"beta_rad": beta, "N_w": nw, "N_c": nc, "N_q": nq}

@@ -136,6 +136,9 @@ def test_arm_cylinder_response_time_vs_thesis():
           f"thesis about 2 ms")
     assert 2e-4 <= settle <= 2e-2
     assert rise < settle
+    # the function the thesis comparison uses, on the reference design, gives the same number
+    import excavator_sizing as es
+    assert sim.arm_cylinder_response_time_s(es.load_design()) == pytest.approx(settle, abs=1e-5)
 
 
 # --------------------------------------------------------------------------- two cylinders, Section 4.3
