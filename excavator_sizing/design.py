@@ -650,21 +650,29 @@ def load_design(path: str | Path | None = None, overrides=None) -> Design:
         With a one-line message naming the dotted key and the fix.
     """
     p = Path(path) if path is not None else REFERENCE_DESIGN
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise DesignError("", f"design file {p} not found; give an existing file or run 'excavator-size init {p}'") from None
-    except (IsADirectoryError, PermissionError) as exc:
-        raise DesignError("", f"cannot read design file {p}: {exc.strerror}") from None
-    try:
-        raw = tomllib.loads(data.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise DesignError("", f"design file {p} is not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise DesignError("", f"design file {p} is not valid TOML: {exc}") from None
+    raw, data = read_toml(p, "design file", f"give an existing file or run 'excavator-size init {p}'")
     digest = hashlib.sha256(data).hexdigest()
     raw = apply_overrides(raw, overrides)
     return _build(raw, str(p), digest)
+
+
+def read_toml(path: Path, what: str, fix_missing: str) -> tuple[dict, bytes]:
+    """Read a TOML file with ``tomllib``; any failure is one DesignError line saying what to fix.
+
+    Returns the parsed mapping and the file's bytes (for its hash).
+    """
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise DesignError("", f"{what} {path} not found; {fix_missing}") from None
+    except (IsADirectoryError, PermissionError) as exc:
+        raise DesignError("", f"cannot read {what} {path}: {exc.strerror}") from None
+    try:
+        return tomllib.loads(data.decode("utf-8")), data
+    except UnicodeDecodeError:
+        raise DesignError("", f"{what} {path} is not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError("", f"{what} {path} is not valid TOML: {exc}") from None
 
 
 def design_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Design:

@@ -43,12 +43,11 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from .design import DATA_DIR, JOINTS, DesignError
+from .design import DATA_DIR, JOINTS, DesignError, read_toml
 
 SCENARIO_DIR = DATA_DIR / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "thesis-chapter7.toml"
@@ -318,16 +317,5 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         With a one-line message naming the dotted key and the fix.
     """
     p = Path(path) if path is not None else DEFAULT_SCENARIO
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise DesignError("", f"scenario file {p} not found; give an existing file (see data/scenarios/)") from None
-    except (IsADirectoryError, PermissionError) as exc:
-        raise DesignError("", f"cannot read scenario file {p}: {exc.strerror}") from None
-    try:
-        raw = tomllib.loads(data.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise DesignError("", f"scenario file {p} is not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise DesignError("", f"scenario file {p} is not valid TOML: {exc}") from None
+    raw, _ = read_toml(p, "scenario file", "give an existing file (see data/scenarios/)")
     return scenario_from_mapping(raw, str(p))

@@ -492,7 +492,6 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
     if gate not in pw.BASES:
         raise DesignError("sizing.power_basis", f"must be one of {', '.join(pw.BASES)}, got {gate!r}")
     ps = design.pump.supply_pressure_pa
-    rods = design_rods(design)
     flags = []
     motions = _motions(design, t_cycle)
     envelope = sized_cases(design)
@@ -677,7 +676,7 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
         raise DesignError("sizing.power_basis", f"must be one of {', '.join(pw.BASES)}, got {gate!r}")
     t_cycle = design.duty.cycle_time_s if cycle_time_s is None else float(cycle_time_s)
     rule = design.sizing.pressure_area_rule
-    bores, rods = design_bores(design), design_rods(design)
+    bores = design_bores(design)
     force = soil_factors(design)["force_N"]
     ps = design.pump.supply_pressure_pa
     series = [timeseries(design, case_motion(design, case, load, t_cycle, soil_force_n=force), bores, rule)
