@@ -6,6 +6,7 @@ Every command loads a design (the bundled thesis machine unless ``--design FILE`
     0  success (``check``: every limit is met)
     1  ``check`` only: at least one limit fails (one line per failed limit, with its margin)
     2  bad input: a design key, a file, an option; one line on stderr naming the key and the fix
+    3  internal error (a bug): one line on stderr; EXCAVATOR_SIZE_DEBUG=1 shows the traceback
 
 Imports are kept light on purpose: ``check`` must not load matplotlib or pandas (the report code
 imports them lazily), and rich loads only when a table or a progress bar is drawn.
@@ -24,7 +25,7 @@ import click
 from . import __version__
 from .design import JOINTS, REFERENCE_DESIGN, DesignError
 
-EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 FORMATS = ("table", "csv", "json")
 
 # ----------------------------------------------------------------------------- errors
@@ -60,6 +61,10 @@ class _Group(click.Group):
             _fail(f"{exc.format_message()} (see '{where} --help')")
         except click.ClickException:
             raise
+        except BrokenPipeError:  # the reader went away (e.g. `| head`): stop quietly, as Unix tools do on SIGPIPE
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            sys.exit(141)
         except KeyboardInterrupt:
             click.echo("excavator-size: interrupted (a previous report, if any, is left as it was)", err=True)
             sys.exit(130)
@@ -69,7 +74,12 @@ class _Group(click.Group):
                 _fail(message)
             if isinstance(exc, OSError) and exc.filename is not None:
                 _fail(f"{exc.filename}: {exc.strerror or exc}")
-            raise
+            if os.environ.get("EXCAVATOR_SIZE_DEBUG"):
+                raise
+            # not a user error: a bug. One line, and an exit code of its own so CI never reads it as a verdict.
+            detail = str(exc).replace("\n", " ")
+            _fail(f"internal error: {type(exc).__name__}: {detail} (set EXCAVATOR_SIZE_DEBUG=1 for the traceback)",
+                  EXIT_INTERNAL)
 
 
 # ----------------------------------------------------------------------------- shared options
@@ -603,8 +613,7 @@ def sweep(design_path, cycle_time, load, fmt, sets, quiet):
     _check_cycle_time(cycle_time)
     with _progress(quiet) as progress:
         progress("sweeping the motion cases", 0, 1)
-        result = _sizing().size_design(design, cycle_time_s=cycle_time)
-    rows = _rows(result.sweep)
+        rows = _rows(_sizing().sweep(design, cycle_time_s=cycle_time))
     if load != "all":
         rows = [r for r in rows if r.get("load") == load]
     t = cycle_time or design.duty.cycle_time_s
@@ -617,8 +626,8 @@ def sweep(design_path, cycle_time, load, fmt, sets, quiet):
 
 
 def _check_cycle_time(value):
-    if value is not None and not (math.isfinite(value) and value > 0):
-        raise InputError("--cycle-time", f"must be a positive number of seconds, got {value!r}")
+    if value is not None and not (math.isfinite(value) and 0.01 <= value <= 3600.0):
+        raise InputError("--cycle-time", f"must be a number of seconds from 0.01 to 3600, got {value!r}")
 
 
 @main.command(epilog="""

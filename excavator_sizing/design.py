@@ -11,6 +11,7 @@ import copy
 import difflib
 import hashlib
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -286,7 +287,7 @@ JOINT_RANGE = {
 }
 SCHEMA: dict[str, Any] = {
     "design": {
-        "name": F(kind="str", hint="a short name used for the report folder"),
+        "name": F(kind="name", hint="a short name used for the report folder"),
         "title": F(kind="str", default=""),
         "assumptions": F(kind="strlist", default=()),
     },
@@ -341,8 +342,8 @@ SCHEMA: dict[str, Any] = {
         "edge_angle_deg": F(scale=DEG, ge=-180.0, le=180.0, default=0.0, hint="an angle in degrees"),
     },
     "duty": {
-        "cycle_time_s": F(gt=0.0, le=3600.0, hint="a time in seconds, e.g. 10"),
-        "initial_cycle_time_s": F(gt=0.0, le=3600.0, default=None, hint="a time in seconds"),
+        "cycle_time_s": F(ge=0.01, le=3600.0, hint="a time in seconds from 0.01 to 3600, e.g. 10"),
+        "initial_cycle_time_s": F(ge=0.01, le=3600.0, default=None, hint="a time in seconds from 0.01 to 3600"),
         "samples": F(kind="int", ge=11, le=1_000_000, default=1001, hint="a whole number from 11 to 1000000"),
         "profile": F(kind="str", choices=("quintic", "cubic", "trapezoidal"), default="quintic"),
         "digging_cases": F(kind="cases", default=("EEE",)),
@@ -358,6 +359,7 @@ SCHEMA: dict[str, Any] = {
     },
 }
 BODIES = ("base", "boom", "arm", "bucket", "linkage")
+NAME_RE = re.compile(r"[A-Za-z0-9._-]{1,100}")
 CYLINDER_BODIES = {"boom": ("base", "boom"), "arm": ("boom", "arm"), "bucket": ("arm", "bucket")}
 
 
@@ -450,6 +452,10 @@ def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
                 raise DesignError(key, f"expected a non-empty text, got {v!r}")
             if sub.choices and v not in sub.choices:
                 raise DesignError(key, f"must be one of {', '.join(sub.choices)}, got {v!r}")
+            out[k] = v
+        elif sub.kind == "name":
+            if not isinstance(v, str) or not NAME_RE.fullmatch(v) or v in (".", ".."):
+                raise DesignError(key, f"must be a short name of letters, digits, '.', '_' or '-' (it names the report folder), got {v!r}")
             out[k] = v
         elif sub.kind == "strlist":
             if not isinstance(v, list) or not all(isinstance(s, str) for s in v):
@@ -575,6 +581,9 @@ def _build(raw: dict, source: str, digest: str) -> Design:
     pump, val, fl, so, du, si = (p[k] for k in ("pump", "valves", "fluid", "soil", "duty", "sizing"))
     if pump["supply_pressure_mpa"] > pump["max_pressure_mpa"]:
         raise DesignError("pump.supply_pressure_mpa", "exceeds pump.max_pressure_mpa; lower the supply pressure or raise the pump rating")
+    if so["rake_angle_deg"] + so["soil_tool_friction_deg"] + so["internal_friction_deg"] >= math.radians(179.0):
+        raise DesignError("soil.rake_angle_deg", "rake + soil-tool friction + internal friction must stay below 179 deg "
+                          "(Eqs 3.35-3.37 have a pole there); lower the rake angle")
     if so["model"] == "critical-force" and so["critical_force_kn"] <= 0.0:
         raise DesignError("soil.critical_force_kn", "must be > 0 with soil.model = \"critical-force\"; give the digging force in kN or use model = \"wedge\"")
     initial = du["initial_cycle_time_s"] if du["initial_cycle_time_s"] is not None else du["cycle_time_s"]
@@ -622,11 +631,29 @@ def _check_geometry(design: Design) -> Design:
     from . import kinematics
 
     kinematics.validate_geometry(design)
+    if design.soil.model == "wedge":
+        _check_wedge(design)
     ranges = kinematics.joint_ranges(design)
     return dataclasses.replace(design, ranges_rad=tuple(tuple(float(v) for v in row) for row in ranges))
 
 
 ValidatorT = Callable[[Design], None]
+
+
+def _check_wedge(design: Design) -> None:
+    """The wedge model (Eq 3.34) must give a digging force from a real minimum of N_w (Eq 3.35)."""
+    from . import soil
+
+    sf = soil.soil_factors(design)
+    lo, hi = soil.DEFAULT_SLIP_BOUNDS_RAD
+    if sf["N_w"] <= 0.0 or not lo + 1e-6 < sf["beta_rad"] < hi - 1e-6:
+        raise DesignError("soil.cutting_angle_deg",
+                          f"with this cutting angle N_w has no positive minimum over the slip angle (N_w = {sf['N_w']:.3g} at "
+                          f"beta = {math.degrees(sf['beta_rad']):.1f} deg; thesis notes item 3), so the wedge force is "
+                          "meaningless; give soil.cutting_angle_deg (the thesis's factors follow about -15.2 deg) or use "
+                          "model = \"critical-force\"")
+    if sf["force_N"] <= 0.0:
+        raise DesignError("soil.swept_volume_m3", f"the wedge force is {sf['force_N']:.3g} N, not positive; check the soil inputs")
 
 
 def load_design(path: str | Path | None = None, overrides=None) -> Design:

@@ -976,11 +976,36 @@ class ExcavatorModel:
                                          -tangential * math.sin(theta_b) - normal * math.cos(theta_b))
 
     # ------------------------------------------------------------------ kinematics
-    def tip_force(self, phi4):
-        """Soil force on the bucket tip in the base frame [N] at absolute bucket angle phi4 (Eqs 3.41-3.44)."""
+    #: tip speed [m/s] into the soil over which the soil reaction builds up from 0 to its full value
+    SOIL_ENGAGEMENT_SPEED_M_S = 5.0e-3
+
+    def tip_force(self, phi4, tip_vx, tip_vy):
+        """Soil force on the bucket tip in the base frame [N] (Eqs 3.41-3.44), made resistive.
+
+        The thesis's reaction has a fixed direction in the bucket frame. In a forward simulation it
+        must never drive the machine: it acts only while the tip moves against it, building up
+        smoothly (smoothstep) over :attr:`SOIL_ENGAGEMENT_SPEED_M_S` of tip speed into the soil,
+        like a rigid-plastic soil; at rest or moving away it is zero. So its power F . v is never
+        positive.
+        """
         fx4, fy4 = self.tip_force_bucket_frame_n
         c, s = math.cos(phi4), math.sin(phi4)
-        return c * fx4 - s * fy4, s * fx4 + c * fy4
+        fx, fy = c * fx4 - s * fy4, s * fx4 + c * fy4
+        magnitude = math.hypot(fx, fy)
+        if magnitude == 0.0:
+            return 0.0, 0.0
+        into = -(fx * tip_vx + fy * tip_vy) / (magnitude * self.SOIL_ENGAGEMENT_SPEED_M_S)
+        gate = 0.0 if into <= 0.0 else 1.0 if into >= 1.0 else into * into * (3.0 - 2.0 * into)
+        return gate * fx, gate * fy
+
+    def tip_velocity(self, q0, q1, q2, w0, w1, w2):
+        """Bucket tip velocity [m/s] in the base frame (Eqs 3.46-3.47: r13-r18 times the joint rates)."""
+        p2, p3 = q0 + q1, q0 + q1 + q2
+        o1, o2, o3 = w0, w0 + w1, w0 + w1 + w2
+        l0, l1, l2 = self.lengths
+        vx = -(l0 * o1 * math.sin(q0) + l1 * o2 * math.sin(p2) + l2 * o3 * math.sin(p3))
+        vy = l0 * o1 * math.cos(q0) + l1 * o2 * math.cos(p2) + l2 * o3 * math.cos(p3)
+        return vx, vy
 
     def cylinder(self, j, theta):
         """(L_j [m], r_j = dL_j/dtheta [m/rad], dr_j/dtheta [m/rad^2]) of cylinder j at joint angle theta."""
@@ -1512,7 +1537,7 @@ class _MassMatrixSystem:
         dpa, dpb, (f0, f1, f2), drawn = self.hyd.scalar(x, v, vals[6:9], vals[9:12], ps, fractions)
         if drawn_only:
             return drawn
-        tip = model.tip_force(q0 + q1 + q2) if self.soil else None
+        tip = model.tip_force(q0 + q1 + q2, *model.tip_velocity(q0, q1, q2, w0, w1, w2)) if self.soil else None
         m00, m01, m02, m11, m12, m22, h0, h1, h2 = model.mass_bias(q0, q1, q2, w0, w1, w2, tip)
         mp0, mp1, mp2 = model.piston_mass_kg
         # piston-and-rod masses reflected through the Jacobians: kinetic energy m_p (r_j qd_j)^2 / 2
@@ -1671,8 +1696,8 @@ class _PadSystem:
         """Net force (x, y) on each body from gravity, soil and the cylinders (no pads), static use."""
         m = self.model
         out = [[0.0, -m.masses[b] * m.gravity] for b in range(3)]
-        if self.soil:
-            fx, fy = m.tip_force(xs[8])
+        if self.soil:  # static use: at rest the resistive soil reaction is zero
+            fx, fy = m.tip_force(xs[8], 0.0, 0.0)
             out[2][0] += fx
             out[2][1] += fy
         links = self.linkage_lengths(xs)
@@ -1762,8 +1787,8 @@ class _PadSystem:
             if b > 0:
                 apply(b - 1, prx, pry, -gx, -gy)
         if self.soil:
-            tx, ty = m.tip_force(xs[8])
-            _, _, _, _, rx, ry = self._point(2, (m.lengths[2], 0.0), xs)
+            _, _, tvx, tvy, rx, ry = self._point(2, (m.lengths[2], 0.0), xs)
+            tx, ty = m.tip_force(xs[8], tvx, tvy)
             apply(2, rx, ry, tx, ty)
         # cylinders: piston pads and the force they pass to the linkage
         dy_out = np.empty(self.n)
@@ -2063,7 +2088,7 @@ def static_holding_pressures(design, q, soil: bool = False):
         (p_A, p_B) [Pa], each shape (3,).
     """
     model = ExcavatorModel(design)
-    tip = model.tip_force(float(np.sum(q))) if soil else None
+    tip = model.tip_force(float(np.sum(q)), 0.0, 0.0) if soil else None  # at rest the soil does not push
     h = np.array(model.mass_bias(*[float(v) for v in q], 0.0, 0.0, 0.0, tip)[6:])
     r = kinematics.cylinder_jacobians(design, q)[0]
     force = h / r

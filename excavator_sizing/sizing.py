@@ -145,6 +145,20 @@ def cylinder_flows_m3_s(piston_velocity_m_s, bore_m, rod_m, area_rule="working")
     return np.where(v >= 0.0, ap, ann) * v
 
 
+def return_flows_m3_s(piston_velocity_m_s, bore_m, rod_m, area_rule="working"):
+    """Flow each cylinder returns to tank through its valve [m^3/s], >= 0.
+
+    The chamber being emptied: the annulus when extending, the full piston area when retracting
+    (A_p |v|, more than the annulus inflow). ``"full"``: the thesis's single area A_p both ways.
+    """
+    v = np.asarray(piston_velocity_m_s)
+    ap = np.pi * np.asarray(bore_m) ** 2 / 4.0
+    if area_rule == "full":
+        return ap * np.abs(v)
+    ann = np.pi * (np.asarray(bore_m) ** 2 - np.asarray(rod_m) ** 2) / 4.0
+    return np.where(v >= 0.0, ann, ap) * np.abs(v)
+
+
 def peak_pressure_pa(force_n, bore_m, rod_m, area_rule="working"):
     """Largest |pressure drop| [Pa] a force history needs at a given bore (Figure 6.19)."""
     f = np.asarray(force_n)
@@ -294,6 +308,7 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
     per_joint("{j}_pressure_drop_Pa", dp)
     per_joint("{j}_valve_drop_Pa", valve_drops_pa(ps, dp))
     per_joint("{j}_flow_m3_s", flow)
+    per_joint("{j}_return_flow_m3_s", return_flows_m3_s(vel, bores, rods, rule))
     cols["total_flow_m3_s"] = total_flow
     cols["pump_power_W"] = pw.pump_shaft_power_w(ps, total_flow, design.pump.efficiency)
     per_joint("{j}_pressure_drop_full_area_Pa", dp_full)
@@ -367,15 +382,15 @@ def power_model(design: Design, bores_m, area_rule: str) -> PowerModel:
 def minimum_cycle_time_s(model: PowerModel, rated_power_w: float, basis: str, bounds=(0.05, 3600.0)) -> float:
     """Shortest cycle time [s] with peak power on the engine rating, by brentq (thesis 6.6: 10 s).
 
-    Returns the lower bound when even the fastest cycle is within the rating.
+    Returns the lower bound when even the fastest cycle is within the rating, and infinity when
+    not even the slowest one is.
     """
     f = lambda t: model.peak_w(t, basis) - rated_power_w  # noqa: E731
     lo, hi = bounds
     if f(lo) <= 0.0:
         return lo
     if f(hi) > 0.0:
-        raise SizingError("engine.rated_power_hp",
-                          f"even a {hi:g} s cycle needs more than the engine's rating; raise the rating or lighten the arm")
+        return float("inf")  # not even the slowest cycle fits: a verdict, flagged by the caller
     return brentq(f, lo, hi, xtol=1e-12, rtol=4 * np.finfo(float).eps)
 
 
@@ -465,6 +480,27 @@ def _critical(rows, key):
     return best["case"], best["load"]
 
 
+def _sweep_rows(design: Design, motions: dict, bores_m, area_rule: str):
+    rows, series = _peaks(design, motions, bores_m, area_rule)
+    for load in LOADS:
+        of_load = [r for r in rows if r["load"] == load]
+        case, _ = _critical(of_load, "peak_total_power_W")
+        for r in of_load:
+            r["critical"] = r["case"] == case
+    return rows, series
+
+
+def sweep(design: Design, cycle_time_s: float | None = None, bores_m=None, area_rule: str | None = None) -> list:
+    """The eight motion cases of Table 6.4 under both loads: one row of peaks per case and load.
+
+    Peak |torque| per joint, peak cylinder forces and pressures (with ``bores_m``, default the
+    design's own), peak total joint power (Eq 6.22), flow and pump power; ``critical`` marks the
+    case with the highest peak joint power for its load. Needs no sizing.
+    """
+    rule = design.sizing.pressure_area_rule if area_rule is None else area_rule
+    return _sweep_rows(design, _motions(design, cycle_time_s), bores_m, rule)[0]
+
+
 def size_design(design: Design, cycle_time_s: float | None = None, area_rule: str | None = None,
                 basis: str | None = None) -> SizingResult:
     """Size bores, ports and pump and check the engine for a design (thesis sections 6.5-6.8).
@@ -542,13 +578,8 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
     cat_bores = np.array(cat_bores)
 
     # ---- all cases with the catalogue bores: sweep rows, flows, valve drops
-    sweep, series = _peaks(design, motions, cat_bores, rule)
+    sweep, series = _sweep_rows(design, motions, cat_bores, rule)
     in_env = [r for r in sweep if r["sized"]]
-    for load in LOADS:
-        rows = [r for r in sweep if r["load"] == load]
-        case, _ = _critical(rows, "peak_total_power_W")
-        for r in rows:
-            r["critical"] = r["case"] == case
 
     # ---- valve ports (Eq 6.33 with Eqs 6.26-6.28, 6.30-6.32)
     cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
@@ -565,8 +596,11 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
         if d_port is None:
             raise SizingError("sizing.port_catalogue", f"the {j} valve needs a {2*r_opt*1e3:.2f} mm port, larger than any "
                               f"{design.sizing.port_catalogue} catalogue port; choose another catalogue")
+        q_ret = np.concatenate([series[k][f"{j}_return_flow_m3_s"] for k in envelope])
         cyl_rows[i].update({"optimal_port_radius_mm": r_opt * 1e3, "catalogue_port_diameter_mm": d_port * 1e3,
-                            "catalogue_port_diameter_in": inches("ports.csv", design.sizing.port_catalogue, d_port), "peak_flow_m3_s": float(np.max(np.abs(q)))})
+                            "catalogue_port_diameter_in": inches("ports.csv", design.sizing.port_catalogue, d_port),
+                            "peak_flow_m3_s": float(np.max(np.abs(q))),
+                            "peak_valve_path_flow_m3_s": float(max(np.max(np.abs(q)), np.max(q_ret)))})
         dp_axis = np.linspace(0.0, ps, 200)
         valve_curves[j] = {"flow_m3_s": np.abs(q), "valve_drop_pa": dpv, "characteristic_drop_pa": dp_axis,
                            "characteristic_optimal_m3_s": valve_characteristic_m3_s(dp_axis, r_opt, cd, rho),
@@ -583,17 +617,19 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
     pump = {"peak_flow_m3_s": peak_flow, "pump_max_flow_m3_s": design.pump.max_flow_m3_s,
             "pump_flow_margin": 1.0 - peak_flow / design.pump.max_flow_m3_s,
             "valve_max_flow_m3_s": design.valves.max_flow_m3_s,
-            "peak_valve_flow_m3_s": max(c["peak_flow_m3_s"] for c in cyl_rows),
+            "peak_valve_flow_m3_s": max(c["peak_valve_path_flow_m3_s"] for c in cyl_rows),
             "critical_case": flow_case["case"], "critical_load": flow_case["load"]}
     if peak_flow > design.pump.max_flow_m3_s:
         flags.append(_flag("pump-flow", f"peak flow {peak_flow*6e4:.1f} L/min exceeds the pump's {design.pump.max_flow_m3_s*6e4:.1f} L/min",
                            case=flow_case["case"], load=flow_case["load"]))
     for c in cyl_rows:
-        if c["peak_flow_m3_s"] > design.valves.max_flow_m3_s:
-            flags.append(_flag("valve-flow", f"the {c['cylinder']} valve passes {c['peak_flow_m3_s']*6e4:.1f} L/min, above its rating", c["cylinder"]))
+        if c["peak_valve_path_flow_m3_s"] > design.valves.max_flow_m3_s:
+            flags.append(_flag("valve-flow", f"the {c['cylinder']} valve passes {c['peak_valve_path_flow_m3_s']*6e4:.1f} L/min "
+                               "(supply or return path), above its rating", c["cylinder"]))
 
     # ---- power on both bases, minimum cycle time
     model = power_model(design, cat_bores, rule)
+    model_given = power_model(design, design_bores(design), rule)
     rated = design.engine.rated_power_w
     t_init = design.duty.initial_cycle_time_s
     power_rows = []
@@ -603,11 +639,15 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
         row = {"basis": basis_name, "gated": basis_name == gate, "cycle_time_s": t_cycle,
                "peak_power_W": peak, "initial_cycle_time_s": t_init, "peak_power_initial_W": model.peak_w(t_init, basis_name),
                "engine_rated_W": rated, "margin": pw.engine_margin(peak, rated), "minimum_cycle_time_s": t_min,
+               "peak_power_design_bores_W": model_given.peak_w(t_cycle, basis_name),
+               "minimum_cycle_time_design_bores_s": minimum_cycle_time_s(model_given, rated, basis_name),
                "within_rating": peak <= rated}
         power_rows.append(row)
         if peak > rated:
-            flags.append(_flag("engine-power", f"peak {basis_name} power {peak/1e3:.2f} kW exceeds the engine's {rated/1e3:.2f} kW "
-                               f"at a {t_cycle:g} s cycle; the shortest cycle within the rating is {t_min:.2f} s"))
+            within = (f"the shortest cycle within the rating is {t_min:.2f} s" if math.isfinite(t_min)
+                      else "no cycle up to an hour is within the rating")
+            flags.append(_flag("engine-power", f"peak {basis_name} power {peak/1e3:.2f} kW with the catalogue bores exceeds "
+                               f"the engine's {rated/1e3:.2f} kW at a {t_cycle:g} s cycle; {within}"))
 
     # ---- soil
     sf = soil_factors(design)
@@ -689,7 +729,8 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
     cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
     port_area = math.pi * design.valves.port_radius_m ** 2
     for i, j in enumerate(JOINTS):
-        limits.append(_limit(f"{j} valve flow", peak_of(f"{j}_flow_m3_s"), design.valves.max_flow_m3_s, "L/min", scale=6e4))
+        path_flow = max(peak_of(f"{j}_flow_m3_s"), peak_of(f"{j}_return_flow_m3_s"))  # supply or return path
+        limits.append(_limit(f"{j} valve flow", path_flow, design.valves.max_flow_m3_s, "L/min", scale=6e4))
         row = _limit(f"{j} cylinder pressure", peak_of(f"{j}_pressure_drop_Pa"), ps, "MPa", scale=1e-6)
         for (load, case), s in zip(sized_cases(design), series):
             neg = s[f"{j}_valve_drop_Pa"] < 0.0
@@ -742,14 +783,22 @@ def thesis_comparison(design: Design, result: SizingResult, response_time_s: flo
     mech = result.power_by_basis["mechanical"]
     hyd = result.power_by_basis["hydraulic"]
     alpha_used = math.degrees(sf["alpha_rad"])
+    alpha_thesis = math.degrees(sf["alpha_reproducing_thesis_rad"])
+    nw_min = float(n_factors(sf["beta_rad"], sf["alpha_rad"], s.internal_friction_rad, s.rake_angle_rad,
+                             s.soil_tool_friction_rad)[0])
+    beta_why = (f"with alpha = {alpha_used:.2f} deg N_w has no positive minimum (erratum 3); " if nw_min <= 0 else
+                f"with alpha = {alpha_used:.2f} deg; ") + f"the thesis's beta follows alpha = {alpha_thesis:.2f} deg"
+    nw_why = (f"Eq 3.35 with alpha = {alpha_used:.2f} deg gives " + ("a negative N_w (erratum 3)" if nw38 <= 0 else f"{nw38:.4f}")
+              + f"; alpha = {alpha_thesis:.2f} deg gives {nw_t:.4f}")
+    # the thesis's digging power: the digging cases alone, at the initial cycle time
+    t_init = result.initial_cycle_time_s
+    force = sf["force_N"]
+    dig_peak = max(float(np.max(pw.total_joint_power_w(pw.joint_powers_w(m.torque_nm, m.qd))))
+                   for m in (case_motion(design, c, "digging", t_init, soil_force_n=force) for c in design.duty.digging_cases))
     rows = [
         _row("critical cutting angle alpha_c (Eq 3.38)", "deg", THESIS["alpha_c_deg"], math.degrees(sf["alpha_c_rad"]), "rounding"),
-        _row("slip angle beta minimising N_w", "deg", THESIS["beta_deg"], math.degrees(sf["beta_rad"]),
-             f"with alpha = {alpha_used:.2f} deg N_w has no positive minimum (erratum 3); the thesis's beta follows alpha = "
-             f"{math.degrees(sf['alpha_reproducing_thesis_rad']):.2f} deg"),
-        _row("N_w at beta = 38 deg", "-", THESIS["N_w"], nw38,
-             f"Eq 3.35 with alpha = alpha_c gives a negative N_w (erratum 3); alpha = "
-             f"{math.degrees(sf['alpha_reproducing_thesis_rad']):.2f} deg gives {nw_t:.4f}"),
+        _row("slip angle beta minimising N_w", "deg", THESIS["beta_deg"], math.degrees(sf["beta_rad"]), beta_why),
+        _row("N_w at beta = 38 deg", "-", THESIS["N_w"], nw38, nw_why),
         _row("N_c at beta = 38 deg", "-", THESIS["N_c"], nc38, "N_c does not depend on alpha"),
         _row("N_q at beta = 38 deg", "-", THESIS["N_q"], nq38,
              f"with alpha = {math.degrees(sf['alpha_reproducing_thesis_rad']):.2f} deg: {nq_t:.4f} (erratum 3)"),
@@ -758,13 +807,13 @@ def thesis_comparison(design: Design, result: SizingResult, response_time_s: flo
              f"{sf['wedge_force_N']/1e3:.2f} kN (erratum 4)"),
         _row("ERR vs REE peak |torque| relative difference", "-", 0.0, ratio, "time reverses of each other: equal peaks"),
         _row(f"peak total joint power, digging, initial cycle ({result.initial_cycle_time_s:g} s)", "kW",
-             THESIS["peak_power_initial_kW"], mech["peak_power_initial_W"] / 1e3,
+             THESIS["peak_power_initial_kW"], dig_peak / 1e3,
              "the thesis's initial cycle time is in a lost figure; this design file assumes "
              f"{result.initial_cycle_time_s:g} s"),
         _row("shortest cycle time within engine power (mechanical basis, Eq 6.22)", "s",
              THESIS["optimal_cycle_time_s"], mech["minimum_cycle_time_s"],
-             "exact linkage, annulus areas and the assumed edge angle and joint ranges (lost figures)"),
-        _row("shortest cycle time within engine power (hydraulic basis p_s Q / eta)", "s",
+             "exact linkage, and the assumed edge angle and joint ranges (lost figures); joint power does not depend on bores"),
+        _row("shortest cycle time within engine power (hydraulic basis p_s Q / eta, catalogue bores)", "s",
              THESIS["optimal_cycle_time_s"], hyd["minimum_cycle_time_s"],
              "a pressure-compensated pump draws p_s Q whatever the load (erratum 11); the thesis used joint power"),
     ]

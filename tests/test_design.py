@@ -185,7 +185,7 @@ def test_defaults_when_keys_are_omitted(tmp_path):
 
 def test_overrides_change_the_value(ref):
     d = load_design(overrides=["cylinders.boom.bore_mm=57.15", ("pump.efficiency", 0.9),
-                               "soil.model=wedge", "duty.samples = 501"])
+                               "soil.model=wedge", "soil.cutting_angle_deg=-15.2", "duty.samples = 501"])
     assert d.cylinders.boom.bore_m == pytest.approx(0.05715, rel=1e-15)
     assert d.pump.efficiency == 0.9
     assert d.soil.model == "wedge"  # a bare word is taken as text
@@ -348,7 +348,7 @@ def test_rod_shorter_than_stroke(tmp_path):
     ("duty", "profile", '"linear"', ("must be one of", "quintic, cubic, trapezoidal")),
     ("sizing", "bore_catalogue", '"metric"', ("must be one of", "imperial, iso3320")),
     ("soil", "model", "5", ("expected a non-empty text",)),
-    ("design", "name", '"  "', ("expected a non-empty text",)),
+    ("design", "name", '"  "', ("short name", "report folder")),
 ])
 def test_bad_choice_or_text(tmp_path, table, key, value, fragments):
     check(bad_file(tmp_path, table, key, value), f"{table}.{key}", *fragments)
@@ -577,7 +577,7 @@ def test_critical_force_model_with_zero_force(tmp_path):
 
 def test_critical_force_omitted_is_fine_with_the_wedge_model(tmp_path):
     text = edit(edit(BUNDLED, "soil", "critical_force_kn"), "soil", "model", '"wedge"')
-    d = load_design(write(tmp_path, text))
+    d = load_design(write(tmp_path, text), overrides=["soil.cutting_angle_deg=-15.2"])
     assert d.soil.model == "wedge" and d.soil.critical_force_n == 0.0
 
 
@@ -662,3 +662,28 @@ def test_override_subkey_of_a_plain_value():
     assert err.key in ("pump.max_flow_l_min", "pump.max_flow_l_min.x")
     assert "did you mean 'max_flow_l_min'" not in str(err), "the suggestion must not be the key itself"
     assert "not a table" in str(err)
+
+
+def test_wedge_model_without_a_positive_n_w_minimum_is_refused():
+    """Thesis notes item 3: with alpha = alpha_c, N_w has no positive minimum; the wedge force would be meaningless."""
+    err = raises(overrides=["soil.model=wedge"])
+    assert err.key == "soil.cutting_angle_deg"
+    assert "no positive minimum" in str(err) and "\n" not in str(err)
+    d = load_design(overrides=["soil.model=wedge", "soil.cutting_angle_deg=-15.2", "soil.swept_volume_m3=0.1"])
+    assert d.soil.model == "wedge"
+
+
+def test_soil_angles_at_the_n_factor_pole_are_refused():
+    err = raises(overrides=["soil.rake_angle_deg=150"])
+    assert err.key == "soil.rake_angle_deg" and "179" in str(err)
+
+
+@pytest.mark.parametrize("name", ["../../escaped", "a/b", "..", "a\u0000b", "with space"])
+def test_design_name_must_be_a_safe_folder_name(name):
+    err = raises(overrides=[("design.name", name)])
+    assert err.key == "design.name" and "report folder" in str(err)
+
+
+def test_cycle_time_has_a_sane_lower_bound():
+    err = raises(overrides=["duty.cycle_time_s=1e-300"])
+    assert err.key == "duty.cycle_time_s"

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import math
 
+import json
+
 import numpy as np
 import pytest
 
@@ -207,9 +209,12 @@ def test_minimum_cycle_time_bounds(design, cat_bores):
     # rating equal to the peak at 20 s on the hydraulic basis: exactly 20 s (P ~ 1 / T)
     p20 = model.peak_w(20.0, "hydraulic")
     assert sz.minimum_cycle_time_s(model, p20, "hydraulic") == pytest.approx(20.0, rel=1e-12)
-    with pytest.raises(sz.SizingError) as info:
-        sz.minimum_cycle_time_s(model, 1e-3, "mechanical")
-    assert info.value.key == "engine.rated_power_hp"
+    # an engine too small for even an hour-long cycle: a verdict (infinity), not an input error
+    assert sz.minimum_cycle_time_s(model, 1e-3, "mechanical") == float("inf")
+    res = sz.size_design(load_design(overrides=["engine.rated_power_hp=0.000001"]))
+    assert all(row["minimum_cycle_time_s"] == float("inf") for row in res.power)
+    assert any(f["kind"] == "engine-power" and "no cycle" in f["message"] for f in res.flags)
+    json.dumps(res.to_dict(), allow_nan=False)
 
 
 def test_engine_power_gate_fails_for_a_small_engine():

@@ -359,7 +359,14 @@ def test_fast_dynamics_matches_library(design):
         ref_bias = dynamics.bias_torques(design, q[None], qd[None], tip[None])[0]
         assert np.max(np.abs(mass - ref_mass)) <= 1e-9 * np.max(np.abs(ref_mass))
         assert np.max(np.abs(np.array(h) - ref_bias)) <= 1e-9 * np.max(np.abs(ref_bias))
-        np.testing.assert_allclose(model.tip_force(q.sum()), tip, rtol=1e-12, atol=1e-9)
+        fhat = tip / np.linalg.norm(tip)
+        # cutting into the soil (against the reaction) at 1 m/s: the full Eqs 3.41-3.44 reaction
+        np.testing.assert_allclose(model.tip_force(q.sum(), *(-fhat)), tip, rtol=1e-12, atol=1e-9)
+        # moving away from it, or at rest: none (the reaction only resists)
+        assert model.tip_force(q.sum(), *fhat) == (0.0, 0.0)
+        assert model.tip_force(q.sum(), 0.0, 0.0) == (0.0, 0.0)
+        np.testing.assert_allclose(model.tip_velocity(*q, *qd), dynamics.tip_jacobian(design, q[None])[0] @ qd,
+                                   rtol=1e-12, atol=1e-12)
         lengths = kinematics.cylinder_lengths(design, q[None])[0]
         jac = kinematics.cylinder_jacobians(design, q[None])[0]
         for j in range(3):
@@ -672,3 +679,23 @@ def test_compensated_pump_sags_when_demand_exceeds_max_flow(design, scenario):
     assert np.all(pump.piston_velocity_m_s[window] < ideal.piston_velocity_m_s[window])
     # before the valves open far enough the compensator holds the setting
     assert np.all(pump.supply_pressure_pa[t < 0.005] > design.pump.supply_pressure_pa - band)
+
+
+@pytest.mark.parametrize("formulation", ["mass-matrix", "pads"])
+def test_soil_reaction_only_resists(design, scenario, formulation):
+    """With the soil on, the tip reaction never drives the machine: F . v_tip <= 0 at every sample,
+    and it does resist while the bucket cuts (net negative work). Tip velocity from the joint rates
+    through the library's tip Jacobian (r13-r18), independent of the simulation's own formula."""
+    run = sim.simulate_excavator(design, scenario, formulation=formulation, soil=True, t_end_s=2.5)
+    model = sim.ExcavatorModel(design)
+    q, qd = run.q, run.qd
+    v = np.einsum("nij,nj->ni", dynamics.tip_jacobian(design, q), qd)
+    f = np.array([model.tip_force(phi, vx, vy) for phi, (vx, vy) in zip(q.sum(axis=1), v)])
+    power = (f * v).sum(axis=1)
+    assert power.max() <= 1e-9
+    assert np.trapezoid(power, run.time_s) < -1.0
+    # the reaction is the design's critical force where the tip cuts fast enough
+    full = -(f * v).sum(axis=1) / np.maximum(np.hypot(*v.T), 1e-12) > 0
+    mags = np.hypot(*f.T)
+    assert mags.max() == pytest.approx(design.soil.critical_force_n, rel=1e-9)
+    assert full.any()

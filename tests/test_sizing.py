@@ -686,10 +686,11 @@ def test_supply_pressure_too_low_for_any_catalogue_bore_is_a_clear_sizing_error(
     assert f"{need * 1e3:.1f} mm" in msg
 
 
-def test_engine_too_small_for_any_cycle_time_is_a_clear_sizing_error():
-    with pytest.raises(sz.SizingError) as info:
-        sz.size_design(load_design(overrides=["engine.rated_power_hp=0.0001"]))
-    assert info.value.key == "engine.rated_power_hp"
+def test_engine_too_small_for_any_cycle_time_is_a_verdict_not_an_error():
+    """A design that runs but cannot meet its engine at any cycle is sized and flagged (check exits 1), not refused."""
+    res = sz.size_design(load_design(overrides=["engine.rated_power_hp=0.0001"]))
+    assert all(math.isinf(row["minimum_cycle_time_s"]) for row in res.power)
+    assert sum(f["kind"] == "engine-power" for f in res.flags) == 2
 
 
 def test_bad_rule_or_basis_is_a_design_error(design):
