@@ -295,15 +295,12 @@ def _bucket_inverse(design: Design, ell, lo, hi):
     g_local = np.array(lk.bucket_pin_m)
     rg = np.hypot(*g_local)
     cands = []
-    e = j - lpin
-    s = np.hypot(*e)
-    a = (lk.side_link_m ** 2 - ell ** 2 + s ** 2) / (2 * s)
-    h2 = lk.side_link_m ** 2 - a ** 2
-    h = np.sqrt(np.where(h2 >= 0, h2, np.nan))
-    u = e / s
+    ell = np.asarray(ell, float)
+    lpins = np.broadcast_to(lpin, (ell.size, 2))
     for k_side in (1.0, -1.0):
-        # K on circle(L, side link) and circle(J, length)
-        k = lpin + a[:, None] * u + (k_side * h)[:, None] * np.array([-u[1], u[0]])
+        # K on circle(L, side link) and circle(J, length); NaN where the length cannot be reached
+        k, h2 = _circle_intersection(lpins, lk.side_link_m, np.broadcast_to(j, lpins.shape), ell, k_side)
+        k = np.where((h2 >= 0.0)[:, None], k, np.nan)
         for g_side in (1.0, -1.0):
             # G on circle(D, |DG|) and circle(K, coupler); keep the assembly the forward solution uses
             gg, _ = _circle_intersection(np.broadcast_to(d, k.shape), rg, k, lk.coupler_m, g_side)

@@ -26,7 +26,8 @@ from . import power as pw
 from .design import DATA_DIR, JOINTS, Design, DesignError
 from .dynamics import joint_torques
 from .kinematics import cylinder_jacobians, cylinder_lengths, joint_ranges
-from .soil import n_factor_curve, n_factors, soil_factors, tip_force_components
+from . import hydraulics as hy
+from .soil import design_tip_force, n_factor_curve, n_factors, soil_factors
 from .trajectory import plan
 
 MOTION_CASES = ("EEE", "EER", "ERE", "REE", "ERR", "RER", "RRE", "RRR")
@@ -114,11 +115,10 @@ def cylinder_forces_n(torque_nm, jacobian_m_per_rad):
 
 def working_areas_m2(force_n, bore_m, rod_m, area_rule="working"):
     """Pressurised area [m^2]: piston when pushing, annulus when pulling (``"full"``: piston always)."""
-    ap = np.pi * np.asarray(bore_m) ** 2 / 4.0
+    ap = hy.piston_area_m2(np.asarray(bore_m))
     if area_rule == "full":
         return np.broadcast_to(ap, np.shape(force_n))
-    ann = np.pi * (np.asarray(bore_m) ** 2 - np.asarray(rod_m) ** 2) / 4.0
-    return np.where(np.asarray(force_n) >= 0.0, ap, ann)
+    return np.where(np.asarray(force_n) >= 0.0, ap, hy.annulus_area_m2(np.asarray(bore_m), np.asarray(rod_m)))
 
 
 def pressure_drops_pa(force_n, bore_m, rod_m, area_rule="working"):
@@ -138,11 +138,10 @@ def cylinder_flows_m3_s(piston_velocity_m_s, bore_m, rod_m, area_rule="working")
     the annulus when retracting (``"full"``: the piston area always, as the thesis).
     """
     v = np.asarray(piston_velocity_m_s)
-    ap = np.pi * np.asarray(bore_m) ** 2 / 4.0
+    ap = hy.piston_area_m2(np.asarray(bore_m))
     if area_rule == "full":
         return ap * v
-    ann = np.pi * (np.asarray(bore_m) ** 2 - np.asarray(rod_m) ** 2) / 4.0
-    return np.where(v >= 0.0, ap, ann) * v
+    return np.where(v >= 0.0, ap, hy.annulus_area_m2(np.asarray(bore_m), np.asarray(rod_m))) * v
 
 
 def return_flows_m3_s(piston_velocity_m_s, bore_m, rod_m, area_rule="working"):
@@ -152,11 +151,10 @@ def return_flows_m3_s(piston_velocity_m_s, bore_m, rod_m, area_rule="working"):
     (A_p |v|, more than the annulus inflow). ``"full"``: the thesis's single area A_p both ways.
     """
     v = np.asarray(piston_velocity_m_s)
-    ap = np.pi * np.asarray(bore_m) ** 2 / 4.0
+    ap = hy.piston_area_m2(np.asarray(bore_m))
     if area_rule == "full":
         return ap * np.abs(v)
-    ann = np.pi * (np.asarray(bore_m) ** 2 - np.asarray(rod_m) ** 2) / 4.0
-    return np.where(v >= 0.0, ann, ap) * np.abs(v)
+    return np.where(v >= 0.0, hy.annulus_area_m2(np.asarray(bore_m), np.asarray(rod_m)), ap) * np.abs(v)
 
 
 def peak_pressure_pa(force_n, bore_m, rod_m, area_rule="working"):
@@ -164,11 +162,10 @@ def peak_pressure_pa(force_n, bore_m, rod_m, area_rule="working"):
     f = np.asarray(force_n)
     push = float(np.max(np.maximum(f, 0.0), initial=0.0))
     pull = float(np.max(np.maximum(-f, 0.0), initial=0.0))
-    ap = math.pi * bore_m ** 2 / 4.0
+    ap = hy.piston_area_m2(bore_m)
     if area_rule == "full":
         return max(push, pull) / ap
-    ann = math.pi * (bore_m ** 2 - rod_m ** 2) / 4.0
-    return max(push / ap, pull / ann if pull > 0 else 0.0)
+    return max(push / ap, pull / hy.annulus_area_m2(bore_m, rod_m) if pull > 0 else 0.0)
 
 
 def optimal_bore_m(force_n, rod_m, supply_pressure_pa, area_rule="working"):
@@ -248,9 +245,7 @@ def _tip_force(design: Design, q, load: str, force_n: float | None = None):
         return np.zeros((len(q), 2))
     if load != "digging":
         raise ValueError(f"load must be one of {', '.join(LOADS)}; got {load!r}")
-    if force_n is None:
-        force_n = soil_factors(design)["force_N"]
-    return tip_force_components(force_n, design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad, q.sum(axis=1))
+    return design_tip_force(design, q, force_n)
 
 
 def case_motion(design: Design, case: str, load: str, cycle_time_s: float | None = None,

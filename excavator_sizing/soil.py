@@ -406,10 +406,13 @@ def soil_factors(design):
     return out
 
 
-def design_tip_force(design, q):
-    """Force [N], (N, 2), that the soil applies to the bucket tip at poses ``q`` (N, 3) (Eqs 3.39-3.44)."""
+def design_tip_force(design, q, force_n=None):
+    """Force [N], (N, 2), that the soil applies to the bucket tip at poses ``q`` (N, 3) (Eqs 3.39-3.44).
+
+    ``force_n`` [N] is the digging force; default the design's (:func:`soil_factors`).
+    """
     q = np.atleast_2d(np.asarray(q, float))
-    force = soil_factors(design)["force_N"]
+    force = soil_factors(design)["force_N"] if force_n is None else force_n
     return tip_force_components(force, design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad, q.sum(axis=1))
 
 
