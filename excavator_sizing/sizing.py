@@ -682,9 +682,9 @@ class CheckResult:
                           "passed": self.passed, "limits": self.limits})
 
 
-def _limit(name, value, limit, unit, higher_is_worse=True, scale=1.0):
+def _limit(limit_id, name, value, limit, unit, higher_is_worse=True, scale=1.0):
     if not math.isfinite(value):
-        return {"name": name, "value": None, "limit": float(limit) * scale, "unit": unit, "margin": None,
+        return {"id": limit_id, "name": name, "value": None, "limit": float(limit) * scale, "unit": unit, "margin": None,
                 "passed": False, "message": f"{name}: no pressure is left across the valve to pass the flow "
                                             "(the cylinder needs more than the supply pressure)"}
     margin = (limit - value) / limit if higher_is_worse else (value - limit) / limit
@@ -694,7 +694,7 @@ def _limit(name, value, limit, unit, higher_is_worse=True, scale=1.0):
            f"(margin {margin*100:+.1f} %)") if higher_is_worse else (
            f"{name}: {value*scale:.4g} {unit} {'meets' if passed else 'falls short of'} the required {word} {limit*scale:.4g} {unit} "
            f"(margin {margin*100:+.1f} %)")
-    return {"name": name, "value": float(value) * scale, "limit": float(limit) * scale, "unit": unit,
+    return {"id": limit_id, "name": name, "value": float(value) * scale, "limit": float(limit) * scale, "unit": unit,
             "margin": float(margin), "passed": bool(passed), "message": msg}
 
 
@@ -719,14 +719,14 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
     peak_of = lambda col: max(float(np.max(np.abs(s[col]))) for s in series)  # noqa: E731
     limits = []
     peak_power = peak_of("pump_power_W" if gate == "hydraulic" else "total_power_W")
-    limits.append(_limit(f"engine power ({gate} basis)", peak_power, design.engine.rated_power_w, "kW", scale=1e-3))
-    limits.append(_limit("pump flow", peak_of("total_flow_m3_s"), design.pump.max_flow_m3_s, "L/min", scale=6e4))
+    limits.append(_limit("engine_power", f"engine power ({gate} basis)", peak_power, design.engine.rated_power_w, "kW", scale=1e-3))
+    limits.append(_limit("pump_flow", "pump flow", peak_of("total_flow_m3_s"), design.pump.max_flow_m3_s, "L/min", scale=6e4))
     cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
     port_area = math.pi * design.valves.port_radius_m ** 2
     for i, j in enumerate(JOINTS):
         path_flow = max(peak_of(f"{j}_flow_m3_s"), peak_of(f"{j}_return_flow_m3_s"))  # supply or return path
-        limits.append(_limit(f"{j} valve flow", path_flow, design.valves.max_flow_m3_s, "L/min", scale=6e4))
-        row = _limit(f"{j} cylinder pressure", peak_of(f"{j}_pressure_drop_Pa"), ps, "MPa", scale=1e-6)
+        limits.append(_limit(f"{j}_valve_flow", f"{j} valve flow", path_flow, design.valves.max_flow_m3_s, "L/min", scale=6e4))
+        row = _limit(f"{j}_cylinder_pressure", f"{j} cylinder pressure", peak_of(f"{j}_pressure_drop_Pa"), ps, "MPa", scale=1e-6)
         for (load, case), s in zip(sized_cases(design), series):
             neg = s[f"{j}_valve_drop_Pa"] < 0.0
             if neg.any():  # Eqs 6.26-6.28: a negative valve drop means the cylinder is undersized
@@ -737,13 +737,13 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
         q = np.concatenate([s[f"{j}_flow_m3_s"] for s in series])
         dpv = np.concatenate([s[f"{j}_valve_drop_Pa"] for s in series])
         need = valve_required_area_m2(q, dpv, cd, rho, margin)
-        limits.append(_limit(f"{j} valve port area", need, port_area, "mm2", scale=1e6))
+        limits.append(_limit(f"{j}_valve_port", f"{j} valve port area", need, port_area, "mm2", scale=1e6))
         cyl = getattr(design.cylinders, j)
         push = max(float(np.max(s[f"{j}_cylinder_force_N"])) for s in series)
         p_cr = euler_buckling_load_n(cyl.rod_m, cyl.extended_length_m, design.sizing.rod_elastic_modulus_pa)
         factor = p_cr / push if push > 0 else float("inf")
         if math.isfinite(factor):
-            limits.append(_limit(f"{j} rod buckling factor", factor, design.sizing.buckling_safety_factor, "",
+            limits.append(_limit(f"{j}_rod_buckling", f"{j} rod buckling factor", factor, design.sizing.buckling_safety_factor, "",
                                  higher_is_worse=False))
     return CheckResult(design.name, gate, t_cycle, limits)
 
