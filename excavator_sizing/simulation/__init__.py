@@ -1,0 +1,51 @@
+"""Forward dynamics of valve-controlled hydraulic cylinders (thesis Sections 4.1-4.3) and of the
+coupled excavator (Chapters 5.3 and 7, section 8.2).
+
+The package's public API is this namespace; its modules, lowest layer first:
+
+* :mod:`~excavator_sizing.simulation.results` -- result records and the CSV/JSON views
+  (:class:`ExcavatorSimulation`, :class:`CircuitResult`, :class:`SingleCylinderResult`).
+* :mod:`~excavator_sizing.simulation.circuits` -- parameter records, the vectorised cylinder bank
+  (Eq 4.2-4.27) and the stand-alone circuit runs (:func:`simulate_circuit`,
+  :func:`simulate_single_cylinder`, :func:`simulate_two_cylinders`).
+* :mod:`~excavator_sizing.simulation.model` -- the machine model used in the right-hand side:
+  :class:`ExcavatorModel` (mechanics, via :mod:`excavator_sizing.dynamics` and
+  :mod:`excavator_sizing.kinematics`), the design's hydraulic bank and the start state.
+* :mod:`~excavator_sizing.simulation.formulations` -- the mass-matrix and pad formulations.
+* :mod:`~excavator_sizing.simulation.solver` -- :func:`simulate_excavator`: a scenario
+  (:mod:`excavator_sizing.scenario`, default ``data/scenarios/thesis-chapter7.toml``) integrated
+  piecewise with a stiff solver into an :class:`ExcavatorSimulation`.
+
+Sign conventions follow the thesis: x is measured from the fully retracted end, Q_A is positive
+into the head chamber, Q_B positive out of the rod chamber, the load force F_L opposes extension
+(Eq 4.25), and pressures are gauge (tank = 0 Pa).
+"""
+
+from excavator_sizing.scenario import Scenario, ValveCommandSpec, load_scenario
+from excavator_sizing.simulation.circuits import (  # noqa: F401 (private names kept for tests)
+    ARM_CYLINDER, BOOM_CYLINDER, BUCKET_CYLINDER, ChamberFlows, CompensatedPumpSupply, ConstantPressureSupply,
+    CylinderBank, CylinderSpec, CylinderState, FluidSpec, Supply, ValveCommand, ValveSpec, _as_command,
+    _cylinder, _default_atol, _jacobian_sparsity, arm_cylinder_response_time_s, bank_chamber_flows,
+    bank_chamber_volumes_m3, bank_piston_forces_n, bank_pressure_rates, bank_spool_displacements_m,
+    simulate_circuit, simulate_single_cylinder, simulate_two_cylinders, supply_node_pressure_rate_pa_s)
+from excavator_sizing.simulation.formulations import (
+    FORMULATIONS, PAD_DAMPING_RATIO, PAD_FREQUENCY_HZ, _MassMatrixSystem, _PadSystem)
+from excavator_sizing.simulation.model import (
+    ExcavatorModel, _Hydraulics, _pin_pair_constants, _solve_sym3, critical_end_stop_damping,
+    excavator_hydraulics, excavator_supply, reflected_link_inertia_kg, retracted_start_pose,
+    static_holding_pressures)
+from excavator_sizing.simulation.results import (
+    JOINT_NAMES, CircuitResult, ExcavatorSimulation, SingleCylinderResult)
+from excavator_sizing.simulation.solver import _commands_for, _DenseRadau, _left_range, simulate_excavator
+
+__all__ = [
+    "ARM_CYLINDER", "BOOM_CYLINDER", "BUCKET_CYLINDER", "ChamberFlows", "CircuitResult", "CompensatedPumpSupply",
+    "ConstantPressureSupply", "CylinderBank", "CylinderSpec", "CylinderState", "ExcavatorModel",
+    "ExcavatorSimulation", "FORMULATIONS", "FluidSpec", "JOINT_NAMES", "PAD_DAMPING_RATIO", "PAD_FREQUENCY_HZ",
+    "Scenario", "SingleCylinderResult", "Supply", "ValveCommand", "ValveCommandSpec", "ValveSpec",
+    "arm_cylinder_response_time_s", "bank_chamber_flows", "bank_chamber_volumes_m3", "bank_piston_forces_n",
+    "bank_pressure_rates", "bank_spool_displacements_m", "critical_end_stop_damping", "excavator_hydraulics",
+    "excavator_supply", "load_scenario", "reflected_link_inertia_kg", "retracted_start_pose",
+    "simulate_circuit", "simulate_excavator", "simulate_single_cylinder", "simulate_two_cylinders",
+    "static_holding_pressures", "supply_node_pressure_rate_pa_s",
+]

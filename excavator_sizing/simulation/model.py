@@ -1,0 +1,605 @@
+"""The coupled machine model of the simulation: arm mechanics and the design's hydraulic bank.
+
+Holds :class:`ExcavatorModel`, the per-state (scalar) mechanics of the boom-arm-bucket chain used
+inside the ODE right-hand side (mass matrix and bias torques, Eqs 6.16-6.18; cylinder lengths and
+Jacobians r19-r21, Eqs 5.8, 5.14, 5.23; soil reaction at the tip, Eqs 3.41-3.44), the hydraulic
+side of the design (:func:`excavator_hydraulics`, :func:`excavator_supply` and the per-state
+evaluator :class:`_Hydraulics`, thesis Chapter 4) and the start-state helpers of thesis Chapter 7
+(:func:`retracted_start_pose`, :func:`static_holding_pressures`, end-stop damping).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from excavator_sizing import dynamics, kinematics
+from excavator_sizing import hydraulics as hy
+from excavator_sizing import soil as soil_model
+from excavator_sizing.simulation.circuits import (
+    CompensatedPumpSupply, ConstantPressureSupply, CylinderBank, CylinderSpec, FluidSpec, Supply, ValveSpec,
+    bank_chamber_flows, bank_piston_forces_n, bank_pressure_rates, bank_spool_displacements_m,
+    supply_node_pressure_rate_pa_s)
+from excavator_sizing.simulation.results import JOINT_NAMES
+
+
+def _pin_pair_constants(fixed, moving, pivot):
+    """(a, b, c0) of L^2 = c0 + 2 (a cos(theta) + b sin(theta)) for a cylinder across one joint."""
+    wx, wy = pivot[0] - fixed[0], pivot[1] - fixed[1]
+    sx, sy = moving
+    return wx * sx + wy * sy, wy * sx - wx * sy, wx * wx + wy * wy + sx * sx + sy * sy
+
+
+class ExcavatorModel:
+    """Fast single-state (scalar math) kinematics and rigid-body dynamics of a design.
+
+    Everything here is a plain-float re-statement of :mod:`excavator_sizing.kinematics` and
+    :mod:`excavator_sizing.dynamics` for one state at a time (the ODE right-hand side), tested
+    against them: :meth:`mass_bias` gives M(q) and h(q, qd) of M qdd + h = tau (Eqs 6.16-6.18)
+    as sums over the links carried by each joint,
+
+        M_kl = sum_(i >= max(k, l)) [J_i + m_i (G_i - O_k).(G_i - O_l)],
+        h_k  = sum_(i >= k) (G_i - O_k) x m_i (a_Gi(qdd = 0) + g y) - (N - O_k) x F_tip,
+
+    and :meth:`cylinder` gives each cylinder's pin-to-pin length L_j(q_j), its Jacobian
+    r_j = dL_j/dq_j (r19-r21, Eqs 5.8, 5.14, 5.23) and dr_j/dq_j, all analytic (the bucket's through
+    the exact four-bar velocity and acceleration analysis).
+
+    Parameters
+    ----------
+    design : Design
+        The machine.
+    """
+
+    def __init__(self, design):
+        lengths, com_distal, com_angle, masses, inertias = dynamics.link_parameters(design)
+        self.design = design
+        self.lengths = tuple(float(v) for v in lengths)
+        self.com_x = tuple(float(v) for v in lengths - com_distal * np.cos(com_angle))
+        self.com_y = tuple(float(v) for v in com_distal * np.sin(com_angle))
+        self.masses = tuple(float(v) for v in masses)
+        self.inertias = tuple(float(v) for v in inertias)
+        self.gravity = float(design.gravity_m_s2)
+        cylinders = tuple(design.cylinders)
+        self.closed_m = tuple(c.closed_length_m for c in cylinders)
+        self.stroke_m = tuple(c.stroke_m for c in cylinders)
+        self.piston_mass_kg = tuple(c.piston_rod_mass_kg for c in cylinders)
+        self._kind = []
+        self._pins = []  # per cylinder: (proximal body, fixed pin, distal body, moving pin) in body frames
+        for j, name in enumerate(JOINT_NAMES):
+            cyl = cylinders[j]
+            prox = kinematics.PROXIMAL[name]
+            if "linkage" in (cyl.barrel_pin.body, cyl.rod_pin.body):
+                arm_pin = cyl.barrel_pin if cyl.barrel_pin.body == "arm" else cyl.rod_pin
+                lk = design.linkage
+                self._fourbar = (float(design.links.arm.length_m), lk.arm_pin_m, lk.bucket_pin_m, lk.side_link_m,
+                                 lk.coupler_m, kinematics.fourbar_branch(design), (arm_pin.x_m, arm_pin.y_m))
+                self._kind.append(("fourbar", None))
+                self._pins.append(None)
+                continue
+            fixed, moving = (cyl.barrel_pin, cyl.rod_pin) if cyl.barrel_pin.body == prox else (cyl.rod_pin,
+                                                                                                 cyl.barrel_pin)
+            pivot = kinematics.pivot_in_proximal(design, name)
+            self._kind.append(("pair", _pin_pair_constants((fixed.x_m, fixed.y_m), (moving.x_m, moving.y_m), pivot)))
+            self._pins.append((fixed.body, (fixed.x_m, fixed.y_m), moving.body, (moving.x_m, moving.y_m)))
+        force = float(soil_model.soil_factors(design)["force_N"])
+        sigma, theta_b = design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad
+        tangential, normal = force * math.sin(sigma), force * math.cos(sigma)
+        # Eq 3.41: the soil reaction in the bucket frame; rotated by phi4 into the base frame (3.43-3.44)
+        self.tip_force_bucket_frame_n = (-tangential * math.cos(theta_b) + normal * math.sin(theta_b),
+                                         -tangential * math.sin(theta_b) - normal * math.cos(theta_b))
+
+    # ------------------------------------------------------------------ kinematics
+    #: tip speed [m/s] into the soil over which the soil reaction builds up from 0 to its full value
+    SOIL_ENGAGEMENT_SPEED_M_S = 5.0e-3
+
+    def tip_force(self, phi4, tip_vx, tip_vy):
+        """Soil force on the bucket tip in the base frame [N] (Eqs 3.41-3.44), made resistive.
+
+        The thesis's reaction has a fixed direction in the bucket frame. In a forward simulation it
+        must never drive the machine: it acts only while the tip moves against it, building up
+        smoothly (smoothstep) over :attr:`SOIL_ENGAGEMENT_SPEED_M_S` of tip speed into the soil,
+        like a rigid-plastic soil; at rest or moving away it is zero. So its power F . v is never
+        positive.
+        """
+        fx4, fy4 = self.tip_force_bucket_frame_n
+        c, s = math.cos(phi4), math.sin(phi4)
+        fx, fy = c * fx4 - s * fy4, s * fx4 + c * fy4
+        magnitude = math.hypot(fx, fy)
+        if magnitude == 0.0:
+            return 0.0, 0.0
+        into = -(fx * tip_vx + fy * tip_vy) / (magnitude * self.SOIL_ENGAGEMENT_SPEED_M_S)
+        gate = 0.0 if into <= 0.0 else 1.0 if into >= 1.0 else into * into * (3.0 - 2.0 * into)
+        return gate * fx, gate * fy
+
+    def tip_velocity(self, q0, q1, q2, w0, w1, w2):
+        """Bucket tip velocity [m/s] in the base frame (Eqs 3.46-3.47: r13-r18 times the joint rates)."""
+        p2, p3 = q0 + q1, q0 + q1 + q2
+        o1, o2, o3 = w0, w0 + w1, w0 + w1 + w2
+        l0, l1, l2 = self.lengths
+        vx = -(l0 * o1 * math.sin(q0) + l1 * o2 * math.sin(p2) + l2 * o3 * math.sin(p3))
+        vy = l0 * o1 * math.cos(q0) + l1 * o2 * math.cos(p2) + l2 * o3 * math.cos(p3)
+        return vx, vy
+
+    def cylinder(self, j, theta):
+        """(L_j [m], r_j = dL_j/dtheta [m/rad], dr_j/dtheta [m/rad^2]) of cylinder j at joint angle theta."""
+        kind, const = self._kind[j]
+        if kind == "pair":
+            a, b, c0 = const
+            c, s = math.cos(theta), math.sin(theta)
+            acbs = a * c + b * s
+            length = math.sqrt(c0 + 2.0 * acbs)
+            r = (b * c - a * s) / length
+            return length, r, (-acbs - r * r) / length
+        return self._fourbar_cylinder(theta)
+
+    def _fourbar_cylinder(self, theta):
+        arm_length, (lx, ly), (gx, gy), side_link, coupler, side, (jx, jy) = self._fourbar
+        c, s = math.cos(theta), math.sin(theta)
+        rgx, rgy = c * gx - s * gy, s * gx + c * gy          # D -> G, arm frame
+        gpx, gpy = arm_length + rgx, rgy                     # G
+        ex, ey = gpx - lx, gpy - ly                          # L -> G
+        dist = math.hypot(ex, ey)
+        along = (side_link * side_link - coupler * coupler + dist * dist) / (2.0 * dist)
+        half = math.sqrt(max(side_link * side_link - along * along, 0.0))
+        ux, uy = ex / dist, ey / dist
+        kx = lx + along * ux - side * half * uy               # K (Eqs 5.15-5.19, solved exactly)
+        ky = ly + along * uy + side * half * ux
+        klx, kly = kx - lx, ky - ly
+        kgx, kgy = kx - gpx, ky - gpy
+        num = rgx * kgy - rgy * kgx
+        den = klx * kgy - kly * kgx
+        omega = num / den                                    # angular rate of L-K per unit theta
+        dkx, dky = -omega * kly, omega * klx                 # dK/dtheta
+        # d/dtheta of num and den: dG = perp(rg), d(K - G) = dK - perp(rg), d(K - L) = dK
+        dkgx, dkgy = dkx + rgy, dky - rgx
+        dnum = (-rgy) * kgy - rgx * kgx + (rgx * dkgy - rgy * dkgx)
+        dden = (dkx * kgy - dky * kgx) + (klx * dkgy - kly * dkgx)
+        domega = (dnum * den - num * dden) / (den * den)
+        ddkx = -domega * kly - omega * omega * klx           # d2K/dtheta2
+        ddky = domega * klx - omega * omega * kly
+        cx, cy = kx - jx, ky - jy                            # J -> K: the bucket cylinder
+        length = math.hypot(cx, cy)
+        r = (cx * dkx + cy * dky) / length
+        dr = (dkx * dkx + dky * dky + cx * ddkx + cy * ddky - r * r) / length
+        return length, r, dr
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_bias(self, q0, q1, q2, w0, w1, w2, tip=None):
+        """Mass matrix and bias torques at one state.
+
+        Parameters
+        ----------
+        q0, q1, q2 : float
+            theta2, theta3, theta4 [rad].
+        w0, w1, w2 : float
+            Joint rates [rad/s].
+        tip : (float, float) or None
+            Soil force on the bucket tip, base frame [N].
+
+        Returns
+        -------
+        tuple of 9 floats
+            M00, M01, M02, M11, M12, M22 [kg m^2] and h0, h1, h2 [N m].
+        """
+        l0, l1, l2 = self.lengths
+        gx0, gx1, gx2 = self.com_x
+        gy0, gy1, gy2 = self.com_y
+        m2, m3, m4 = self.masses
+        j2, j3, j4 = self.inertias
+        g = self.gravity
+        p3 = q0 + q1
+        p4 = p3 + q2
+        c2, s2, c3, s3, c4, s4 = math.cos(q0), math.sin(q0), math.cos(p3), math.sin(p3), math.cos(p4), math.sin(p4)
+        cx, cy = l0 * c2, l0 * s2                                        # C (O2)
+        dcx, dcy = l1 * c3, l1 * s3                                      # C -> D
+        ndx, ndy = l2 * c4, l2 * s4                                      # D -> N
+        g2x, g2y = gx0 * c2 - gy0 * s2, gx0 * s2 + gy0 * c2              # A -> G2
+        h3x, h3y = gx1 * c3 - gy1 * s3, gx1 * s3 + gy1 * c3              # C -> G3
+        h4x, h4y = gx2 * c4 - gy2 * s4, gx2 * s4 + gy2 * c4              # D -> G4
+        g3x, g3y = cx + h3x, cy + h3y                                    # A -> G3
+        e4x, e4y = dcx + h4x, dcy + h4y                                  # C -> G4
+        g4x, g4y = cx + e4x, cy + e4y                                    # A -> G4
+        m00 = j2 + j3 + j4 + m2 * (g2x * g2x + g2y * g2y) + m3 * (g3x * g3x + g3y * g3y) + m4 * (g4x * g4x + g4y * g4y)
+        m01 = j3 + j4 + m3 * (g3x * h3x + g3y * h3y) + m4 * (g4x * e4x + g4y * e4y)
+        m02 = j4 + m4 * (g4x * h4x + g4y * h4y)
+        m11 = j3 + j4 + m3 * (h3x * h3x + h3y * h3y) + m4 * (e4x * e4x + e4y * e4y)
+        m12 = j4 + m4 * (e4x * h4x + e4y * h4y)
+        m22 = j4 + m4 * (h4x * h4x + h4y * h4y)
+        # centre-of-mass accelerations with qdd = 0 (centripetal only), plus gravity
+        o2 = w0 * w0
+        o3 = (w0 + w1) ** 2
+        o4 = (w0 + w1 + w2) ** 2
+        acx, acy = -o2 * cx, -o2 * cy
+        adx, ady = acx - o3 * dcx, acy - o3 * dcy
+        f2x, f2y = m2 * (-o2 * g2x), m2 * (-o2 * g2y + g)
+        f3x, f3y = m3 * (acx - o3 * h3x), m3 * (acy - o3 * h3y + g)
+        f4x, f4y = m4 * (adx - o4 * h4x), m4 * (ady - o4 * h4y + g)
+        t4 = h4x * f4y - h4y * f4x
+        t3 = h3x * f3y - h3y * f3x + e4x * f4y - e4y * f4x
+        t2 = g2x * f2y - g2y * f2x + g3x * f3y - g3y * f3x + g4x * f4y - g4y * f4x
+        if tip is not None:
+            fx, fy = tip
+            nx, ny = dcx + ndx, dcy + ndy                                  # C -> N
+            t4 -= ndx * fy - ndy * fx
+            t3 -= nx * fy - ny * fx
+            t2 -= (cx + nx) * fy - (cy + ny) * fx
+        return m00, m01, m02, m11, m12, m22, t2, t3, t4
+
+    def potential_energy_j(self, q0, q1, q2):
+        """Gravitational potential energy of the links [J] (datum y = 0 at the boom foot pin)."""
+        l0, l1, _ = self.lengths
+        p3, p4 = q0 + q1, q0 + q1 + q2
+        y2 = self.com_x[0] * math.sin(q0) + self.com_y[0] * math.cos(q0)
+        y3 = l0 * math.sin(q0) + self.com_x[1] * math.sin(p3) + self.com_y[1] * math.cos(p3)
+        y4 = l0 * math.sin(q0) + l1 * math.sin(p3) + self.com_x[2] * math.sin(p4) + self.com_y[2] * math.cos(p4)
+        m2, m3, m4 = self.masses
+        return self.gravity * (m2 * y2 + m3 * y3 + m4 * y4)
+
+
+def _solve_sym3(m00, m01, m02, m11, m12, m22, b0, b1, b2):
+    """Solve the symmetric 3x3 system M x = b by cofactors; also return the inverse's six entries."""
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    c11 = m00 * m22 - m02 * m02
+    c12 = m01 * m02 - m00 * m12
+    c22 = m00 * m11 - m01 * m01
+    inv_det = 1.0 / (m00 * c00 + m01 * c01 + m02 * c02)
+    i00, i01, i02, i11, i12, i22 = (c * inv_det for c in (c00, c01, c02, c11, c12, c22))
+    return ((i00 * b0 + i01 * b1 + i02 * b2, i01 * b0 + i11 * b1 + i12 * b2, i02 * b0 + i12 * b1 + i22 * b2),
+            (i00, i01, i02, i11, i12, i22))
+
+
+# ----------------------------------------------------------------------------
+# Hydraulic side of the coupled model (the colleague's bank components)
+# ----------------------------------------------------------------------------
+def excavator_hydraulics(design, *, friction: bool = True, leakage: bool = True):
+    """Cylinder bank and oil of a design: the three cylinders with their valves (Chapter 4).
+
+    Valves: the design's port radius, C_d, dead band; port relief at the valve's maximum operating
+    pressure (Table 4.2: 35 MPa).  Oil: the design's density, bulk modulus, dynamic viscosity and
+    vapour pressure (the cavitation floor).
+
+    Parameters
+    ----------
+    design : Design
+        The machine.
+    friction, leakage : bool, optional
+        Keep the viscous piston friction (Eq 4.22-4.23) and the laminar internal leakage
+        (Eq 4.20-4.21); False zeroes them (used by the energy-conservation check).
+
+    Returns
+    -------
+    tuple
+        (CylinderBank, FluidSpec).
+    """
+    cylinders = [CylinderSpec(bore_m=c.bore_m, rod_m=c.rod_m, stroke_m=c.stroke_m, piston_length_m=c.piston_length_m,
+                              piston_rod_mass_kg=c.piston_rod_mass_kg, radial_clearance_m=c.radial_clearance_m,
+                              head_dead_volume_m3=c.head_dead_volume_m3, rod_dead_volume_m3=c.rod_dead_volume_m3)
+                 for c in design.cylinders]
+    v = design.valves
+    valve = ValveSpec(port_radius_m=v.port_radius_m, discharge_coefficient=v.discharge_coefficient,
+                      dead_band_m=v.dead_band_m, relief_pressure_pa=v.max_pressure_pa)
+    f = design.fluid
+    fluid = FluidSpec(density_kg_m3=f.density_kg_m3, bulk_modulus_pa=f.bulk_modulus_pa,
+                      dynamic_viscosity_pa_s=f.dynamic_viscosity_pa_s, vapour_pressure_pa=f.vapour_pressure_pa)
+    bank = CylinderBank.from_specs(cylinders, [valve] * 3, fluid)
+    if not friction:
+        bank = dataclasses.replace(bank, friction_coefficient_n_s_m=np.zeros((3, 1)))
+    if not leakage:
+        bank = dataclasses.replace(bank, leakage_conductance_m3_s_pa=np.zeros((3, 1)))
+    return bank, fluid
+
+
+def excavator_supply(design, model: str = "constant", compensator_band_pa: float = 0.5e6,
+                     hose_volume_m3: float = 0.5e-3) -> Supply:
+    """Supply of a design: an ideal source at the pump's supply pressure (thesis 4.1.1), or a
+    pressure-compensated pump set there with the pump's maximum flow and a main relief at the pump's
+    maximum pressure (section 8.2).
+
+    Parameters
+    ----------
+    design : Design
+        The machine.
+    model : str
+        "constant" or "compensated".
+    compensator_band_pa, hose_volume_m3 : float
+        Compensator band [Pa] and supply node volume [m^3] of the compensated pump.
+
+    Returns
+    -------
+    ConstantPressureSupply or CompensatedPumpSupply
+    """
+    if model == "constant":
+        return ConstantPressureSupply(design.pump.supply_pressure_pa)
+    if model == "compensated":
+        return CompensatedPumpSupply(set_pressure_pa=design.pump.supply_pressure_pa,
+                                     max_flow_m3_s=design.pump.max_flow_m3_s, compensator_band_pa=compensator_band_pa,
+                                     hose_volume_m3=hose_volume_m3, relief_pressure_pa=design.pump.max_pressure_pa)
+    raise ValueError(f"supply model must be 'constant' or 'compensated', got {model!r}")
+
+
+class _Hydraulics:
+    """Per-state evaluation of the three cylinders' valves and chambers on one supply."""
+
+    def __init__(self, bank: CylinderBank, fluid: FluidSpec, supply: Supply):
+        self.bank, self.fluid, self.supply = bank, fluid, supply
+        self.pump = isinstance(supply, CompensatedPumpSupply)
+        self.fixed_supply_pa = None if self.pump else float(supply.pressure_pa)
+        col = lambda a: tuple(float(v) for v in np.asarray(a).ravel())  # noqa: E731
+        self._c = tuple(zip(
+            col(bank.port_radius_m), col(bank.dead_band_m),
+            col(bank.discharge_coefficient * np.sqrt(2.0 / fluid.density_kg_m3)), col(bank.transition_pressure_pa),
+            col(bank.leakage_conductance_m3_s_pa), col(bank.relief_pressure_pa), col(bank.relief_gradient_m3_s_pa),
+            col(bank.piston_area_m2), col(bank.annulus_area_m2), col(bank.head_dead_volume_m3),
+            col(bank.rod_dead_volume_m3), col(bank.stroke_m), col(bank.friction_coefficient_n_s_m),
+            col(bank.end_stop_stiffness_n_m), col(bank.end_stop_damping_n_s_m)))
+        self._area_cache = {}
+
+    def _areas(self, j, fraction):
+        """Forward and reverse orifice areas of valve j (Eq 4.10-4.11), cached per command value."""
+        key = (j, fraction)
+        hit = self._area_cache.get(key)
+        if hit is None:
+            radius, dead_band = self._c[j][0], self._c[j][1]
+            y = min(max(fraction, -1.0), 1.0) * (dead_band + 2.0 * radius)
+
+            def area(disp):
+                u = min(max(disp - dead_band, 0.0), 2.0 * radius)
+                a = 2.0 * math.acos(min(max((radius - u) / radius, -1.0), 1.0))
+                return 0.5 * radius * radius * (a - math.sin(a))
+            hit = (area(y), area(-y))
+            if len(self._area_cache) > 4096:
+                self._area_cache.clear()
+            self._area_cache[key] = hit
+        return hit
+
+    def scalar(self, x, v, pa, pb, ps, fractions):
+        """Plain-float evaluation for one state: the bank functions' equations fused for speed.
+
+        Same equations as :func:`bank_chamber_flows`, :func:`bank_pressure_rates` and
+        :func:`bank_piston_forces_n` (tested equal to round-off): Eq 4.2-4.9 with the regularised
+        root, leakage 4.20, port reliefs, chambers 4.15-4.19 with dead volumes and the cavitation
+        clamp, friction 4.22 and the end stops.
+
+        Returns
+        -------
+        tuple
+            (dp_A/dt list, dp_B/dt list, piston force list, total flow drawn from the supply).
+        """
+        beta = self.fluid.bulk_modulus_pa
+        p_tank = self.fluid.tank_pressure_pa
+        p_vap, band = self.fluid.vapour_pressure_pa, self.fluid.cavitation_band_pa
+        ramp = hy.DEFAULT_END_STOP_DAMPING_RAMP_M
+        dpa, dpb, force = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        drawn = 0.0
+        for j in range(3):
+            (_, _, gain, dpt, leak_c, relief_p, relief_g, area_a, area_b, dead_a, dead_b, stroke, friction,
+             k_stop, c_stop) = self._c[j]
+            xj, vj, paj, pbj = x[j], v[j], pa[j], pb[j]
+            fwd, rev = self._areas(j, fractions[j])
+            dpt2 = dpt * dpt
+            q_pa = q_bt = q_pb = q_at = 0.0
+            if fwd > 0.0:
+                d1 = ps - paj
+                q_pa = gain * fwd * d1 / (d1 * d1 + dpt2) ** 0.25
+                d2 = pbj - p_tank
+                q_bt = gain * fwd * d2 / (d2 * d2 + dpt2) ** 0.25
+            if rev > 0.0:
+                d3 = ps - pbj
+                q_pb = gain * rev * d3 / (d3 * d3 + dpt2) ** 0.25
+                d4 = paj - p_tank
+                q_at = gain * rev * d4 / (d4 * d4 + dpt2) ** 0.25
+            drawn += q_pa + q_pb
+            leak = leak_c * (paj - pbj)
+            crack = max(relief_p, p_tank)
+            rel_a = relief_g * (paj - crack) if paj > crack else 0.0
+            rel_b = relief_g * (pbj - crack) if pbj > crack else 0.0
+            rate_a = beta / (dead_a + area_a * xj) * ((q_pa - q_at) - leak - rel_a - area_a * vj)
+            rate_b = beta / (dead_b + area_b * (stroke - xj)) * (-(q_bt - q_pb) + leak - rel_b + area_b * vj)
+            if rate_a < 0.0:
+                sa = min(max((paj - p_vap) / band, 0.0), 1.0)
+                rate_a *= sa * sa * (3.0 - 2.0 * sa)
+            if rate_b < 0.0:
+                sb = min(max((pbj - p_vap) / band, 0.0), 1.0)
+                rate_b *= sb * sb * (3.0 - 2.0 * sb)
+            dpa[j], dpb[j] = rate_a, rate_b
+            stop = 0.0
+            if xj < 0.0:
+                pen = -xj
+                stop = max(k_stop * pen + c_stop * min(pen / ramp, 1.0) * (-vj), 0.0)
+            elif xj > stroke:
+                pen = xj - stroke
+                stop = -max(k_stop * pen + c_stop * min(pen / ramp, 1.0) * vj, 0.0)
+            force[j] = paj * area_a - pbj * area_b - friction * vj + stop
+        return dpa, dpb, force, drawn
+
+    def scalar_pressure_partials(self, x, v, pa, pb, ps, fractions):
+        """Analytic partial derivatives of :meth:`scalar` with respect to the pressures.
+
+        Returns
+        -------
+        tuple
+            Per cylinder (d dpA/d pA, d dpA/d pB, d dpA/d ps, d dpB/d pA, d dpB/d pB, d dpB/d ps,
+            d drawn/d pA, d drawn/d pB, d drawn/d ps), using ds/d(dp) of the regularised root
+            (:func:`hydraulics.regularised_signed_sqrt_derivative`), the relief gradients and the
+            derivative of the smoothstep cavitation clamp.
+        """
+        beta = self.fluid.bulk_modulus_pa
+        p_tank = self.fluid.tank_pressure_pa
+        p_vap, band = self.fluid.vapour_pressure_pa, self.fluid.cavitation_band_pa
+        out = []
+        for j in range(3):
+            (_, _, gain, dpt, leak_c, relief_p, relief_g, area_a, area_b, dead_a, dead_b, stroke, _, _,
+             _) = self._c[j]
+            xj, vj, paj, pbj = x[j], v[j], pa[j], pb[j]
+            fwd, rev = self._areas(j, fractions[j])
+            dpt2 = dpt * dpt
+            q_pa = q_bt = q_pb = q_at = 0.0
+            s1 = s2 = s3 = s4 = 0.0
+            if fwd > 0.0:
+                d1, d2 = ps - paj, pbj - p_tank
+                e1, e2 = d1 * d1 + dpt2, d2 * d2 + dpt2
+                q_pa = gain * fwd * d1 / e1 ** 0.25
+                q_bt = gain * fwd * d2 / e2 ** 0.25
+                s1 = gain * fwd * (0.5 * d1 * d1 + dpt2) / e1 ** 1.25
+                s2 = gain * fwd * (0.5 * d2 * d2 + dpt2) / e2 ** 1.25
+            if rev > 0.0:
+                d3, d4 = ps - pbj, paj - p_tank
+                e3, e4 = d3 * d3 + dpt2, d4 * d4 + dpt2
+                q_pb = gain * rev * d3 / e3 ** 0.25
+                q_at = gain * rev * d4 / e4 ** 0.25
+                s3 = gain * rev * (0.5 * d3 * d3 + dpt2) / e3 ** 1.25
+                s4 = gain * rev * (0.5 * d4 * d4 + dpt2) / e4 ** 1.25
+            leak = leak_c * (paj - pbj)
+            crack = max(relief_p, p_tank)
+            rel_a = relief_g * (paj - crack) if paj > crack else 0.0
+            rel_b = relief_g * (pbj - crack) if pbj > crack else 0.0
+            ka = beta / (dead_a + area_a * xj)
+            kb = beta / (dead_b + area_b * (stroke - xj))
+            raw_a = ka * ((q_pa - q_at) - leak - rel_a - area_a * vj)
+            raw_b = kb * (-(q_bt - q_pb) + leak - rel_b + area_b * vj)
+            a_pa = ka * (-s1 - s4 - leak_c - (relief_g if paj > crack else 0.0))
+            a_pb = ka * leak_c
+            a_ps = ka * s1
+            b_pa = kb * leak_c
+            b_pb = kb * (-s2 - s3 - leak_c - (relief_g if pbj > crack else 0.0))
+            b_ps = kb * s3
+            if raw_a < 0.0:
+                z = min(max((paj - p_vap) / band, 0.0), 1.0)
+                smooth, slope = z * z * (3.0 - 2.0 * z), (6.0 * z * (1.0 - z) / band if 0.0 < z < 1.0 else 0.0)
+                a_pa, a_pb, a_ps = a_pa * smooth + raw_a * slope, a_pb * smooth, a_ps * smooth
+            if raw_b < 0.0:
+                z = min(max((pbj - p_vap) / band, 0.0), 1.0)
+                smooth, slope = z * z * (3.0 - 2.0 * z), (6.0 * z * (1.0 - z) / band if 0.0 < z < 1.0 else 0.0)
+                b_pa, b_pb, b_ps = b_pa * smooth, b_pb * smooth + raw_b * slope, b_ps * smooth
+            out.append((a_pa, a_pb, a_ps, b_pa, b_pb, b_ps, -s1, -s3, s1 + s3))
+        return out
+
+    def scalar_supply_partial(self, ps, drawn, d_drawn_d_ps):
+        """(d rate/d ps at fixed drawn flow + chain through drawn, d rate / d drawn) of the supply node."""
+        s, f = self.supply, self.fluid
+        k = f.bulk_modulus_pa / s.hose_volume_m3
+        u = (s.set_pressure_pa - ps) / s.compensator_band_pa
+        stroke = min(max(u, 0.0), 1.0)
+        d_stroke = -1.0 / s.compensator_band_pa if 0.0 < u < 1.0 else 0.0
+        crack = max(s.relief_pressure_pa, f.tank_pressure_pa)
+        relief = s.relief_gradient_m3_s_pa * (ps - crack) if ps > crack else 0.0
+        d_relief = s.relief_gradient_m3_s_pa if ps > crack else 0.0
+        raw = k * (s.max_flow_m3_s * stroke - drawn - relief)
+        d_ps = k * (s.max_flow_m3_s * d_stroke - d_drawn_d_ps - d_relief)
+        d_drawn = -k
+        if raw < 0.0:
+            z = min(max((ps - f.vapour_pressure_pa) / f.cavitation_band_pa, 0.0), 1.0)
+            smooth = z * z * (3.0 - 2.0 * z)
+            slope = 6.0 * z * (1.0 - z) / f.cavitation_band_pa if 0.0 < z < 1.0 else 0.0
+            d_ps, d_drawn = d_ps * smooth + raw * slope, d_drawn * smooth
+        return d_ps, d_drawn
+
+    def scalar_supply_rate(self, ps, drawn):
+        """dp_s/dt of the compensated pump's supply node (as :func:`supply_node_pressure_rate_pa_s`)."""
+        s, f = self.supply, self.fluid
+        stroke = min(max((s.set_pressure_pa - ps) / s.compensator_band_pa, 0.0), 1.0)
+        crack = max(s.relief_pressure_pa, f.tank_pressure_pa)
+        relief = s.relief_gradient_m3_s_pa * (ps - crack) if ps > crack else 0.0
+        rate = f.bulk_modulus_pa / s.hose_volume_m3 * (s.max_flow_m3_s * stroke - drawn - relief)
+        if rate < 0.0:
+            z = min(max((ps - f.vapour_pressure_pa) / f.cavitation_band_pa, 0.0), 1.0)
+            rate *= z * z * (3.0 - 2.0 * z)
+        return rate
+
+    def evaluate(self, x, v, pa, pb, ps, fractions):
+        """Flows, pressure rates and piston forces; every argument an array of shape (3, m) (ps: (m,) or float)."""
+        bank, fluid = self.bank, self.fluid
+        spool = bank_spool_displacements_m(bank, fractions)
+        flows = bank_chamber_flows(bank, fluid, pa, pb, ps, spool)
+        dpa, dpb = bank_pressure_rates(bank, fluid, x, v, pa, pb, flows)
+        force = bank_piston_forces_n(bank, x, v, pa, pb)
+        return flows, dpa, dpb, force
+
+    def supply_rate(self, ps, total_flow):
+        return supply_node_pressure_rate_pa_s(self.supply, self.fluid, ps, total_flow)
+
+    def pump_flow(self, ps, drawn_total):
+        if not self.pump:
+            return drawn_total
+        s = self.supply
+        return hy.pressure_compensated_pump_flow_m3_s(ps, s.set_pressure_pa, s.max_flow_m3_s, s.compensator_band_pa)
+
+
+# ----------------------------------------------------------------------------
+
+def retracted_start_pose(design, nudge_m: float = 1.0e-3) -> np.ndarray:
+    """Start pose of thesis Chapter 7: each joint at the end of its range where its cylinder is most
+    retracted (the lower end where r_j > 0, the upper where r_j < 0), moved inside so that the
+    cylinder is ``nudge_m`` longer (closed-form inverse kinematics).
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Joint angles [rad].
+    """
+    ranges = kinematics.joint_ranges(design)
+    mid = ranges.mean(axis=1)
+    sign = np.sign(kinematics.cylinder_jacobians(design, mid)[0])
+    end = np.where(sign > 0, ranges[:, 0], ranges[:, 1])
+    lengths = kinematics.cylinder_lengths(design, end)[0] + nudge_m
+    q = kinematics.joint_angles_from_lengths(design, lengths)[0]
+    if np.any(np.isnan(q)):
+        raise ValueError("the nudged start pose is outside the joint ranges; use a smaller nudge")
+    return q
+
+
+def reflected_link_inertia_kg(design) -> np.ndarray:
+    """Largest link inertia each piston carries, M_jj / r_j^2 + m_p [kg], shape (3,).
+
+    M_jj at the design's nominal pose, r_j the smaller of its magnitudes at the two ends of the
+    joint's range (where the reflected inertia is largest).
+    """
+    ranges = kinematics.joint_ranges(design)
+    nominal = np.array(design.joints.nominal_rad)
+    mass = dynamics.mass_matrix(design, nominal)[0]
+    out = np.empty(3)
+    for j, cyl in enumerate(design.cylinders):
+        ends = np.tile(nominal, (2, 1))
+        ends[:, j] = ranges[j]
+        r = np.min(np.abs(kinematics.cylinder_jacobians(design, ends)[:, j]))
+        out[j] = mass[j, j] / r**2 + cyl.piston_rod_mass_kg
+    return out
+
+
+def critical_end_stop_damping(design, stiffness_n_m) -> np.ndarray:
+    """End-stop damping [N s/m] critical for the link inertia each piston carries.
+
+    The colleague's default (1e5 N s/m) is critical for the bare piston (about 2.5 kg on 1e9 N/m);
+    coupled to its link, a piston carries the reflected inertia M_eff = M_jj / r_j^2 + m_p
+    (:func:`reflected_link_inertia_kg`, 1300-1900 kg here), on which that damping rings at about
+    100-300 Hz with a damping ratio below 0.1 and makes the link bounce.  An end cushion stops the
+    link without bouncing: c_j = 2 sqrt(k_j M_eff,j).
+    """
+    k = np.broadcast_to(np.asarray(stiffness_n_m, float), (3,))
+    return 2.0 * np.sqrt(k * reflected_link_inertia_kg(design))
+
+
+def static_holding_pressures(design, q, soil: bool = False):
+    """Chamber pressures that hold pose q at rest: the lower one at tank pressure (0 gauge).
+
+    The cylinder force F_j = h_j(q, 0) / r_j balances gravity (and the soil force); F_j > 0 is
+    carried by the head side, F_j < 0 by the rod side.
+
+    Returns
+    -------
+    tuple of ndarray
+        (p_A, p_B) [Pa], each shape (3,).
+    """
+    model = ExcavatorModel(design)
+    tip = model.tip_force(float(np.sum(q)), 0.0, 0.0) if soil else None  # at rest the soil does not push
+    h = np.array(model.mass_bias(*[float(v) for v in q], 0.0, 0.0, 0.0, tip)[6:])
+    r = kinematics.cylinder_jacobians(design, q)[0]
+    force = h / r
+    area_a = np.array([c.piston_area_m2 for c in design.cylinders])
+    area_b = np.array([c.annulus_area_m2 for c in design.cylinders])
+    return np.where(force > 0, force / area_a, 0.0), np.where(force < 0, -force / area_b, 0.0)

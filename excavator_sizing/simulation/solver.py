@@ -1,0 +1,315 @@
+"""Driver of the coupled excavator simulation (thesis Chapters 5.3 and 7, section 8.2).
+
+Holds :func:`simulate_excavator`: it builds the model and formulation for a scenario, integrates
+piecewise between the valve-command breakpoints with :func:`scipy.integrate.solve_ivp` (Radau by
+default, with :class:`_DenseRadau`, scipy's Radau IIA with the dense LU done by LAPACK directly),
+locates the end-stop events and samples the dense solution on the scenario's output grid into an
+:class:`~excavator_sizing.simulation.results.ExcavatorSimulation`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from scipy.integrate import Radau, solve_ivp
+from scipy.linalg import get_lapack_funcs
+from scipy.sparse import issparse
+
+from excavator_sizing import kinematics
+from excavator_sizing.scenario import Scenario, ValveCommandSpec, load_scenario
+from excavator_sizing.simulation.circuits import CompensatedPumpSupply, Supply, _as_command
+from excavator_sizing.simulation.formulations import (
+    FORMULATIONS, PAD_DAMPING_RATIO, PAD_FREQUENCY_HZ, _MassMatrixSystem, _PadSystem)
+from excavator_sizing.simulation.model import (
+    ExcavatorModel, _Hydraulics, critical_end_stop_damping, excavator_hydraulics, excavator_supply,
+    reflected_link_inertia_kg, retracted_start_pose, static_holding_pressures)
+from excavator_sizing.simulation.results import JOINT_NAMES, ExcavatorSimulation
+
+
+class _DenseRadau(Radau):
+    """scipy's Radau IIA (order 5) with the dense LU done by LAPACK getrf/getrs directly.
+
+    Identical arithmetic to :class:`scipy.integrate.Radau` with a dense Jacobian; only the Python
+    wrapper around ``lu_factor``/``lu_solve`` (a sizeable part of a step for 12 states) is skipped.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if issparse(getattr(self, "J", None)) or not hasattr(self, "solve_lu"):
+            return  # sparse Jacobian, or a scipy whose Radau no longer has these hooks: keep its own
+        real = get_lapack_funcs(("getrf", "getrs"), (np.zeros(1),))
+        cplx = get_lapack_funcs(("getrf", "getrs"), (np.zeros(1, dtype=complex),))
+
+        def lu(a):
+            self.nlu += 1
+            getrf = cplx[0] if np.iscomplexobj(a) else real[0]
+            factor, piv, info = getrf(a, overwrite_a=True)
+            if info < 0:
+                raise ValueError(f"getrf: illegal argument {-info}")
+            return factor, piv
+
+        def solve_lu(lu_piv, b):
+            factor, piv = lu_piv
+            getrs = cplx[1] if np.iscomplexobj(factor) else real[1]
+            x, info = getrs(factor, piv, b, overwrite_b=True)
+            return x
+
+        self.lu = lu
+        self.solve_lu = solve_lu
+
+
+def _commands_for(scenario, commands):
+    if commands is None:
+        return list(scenario.commands)
+    if len(commands) != 3:
+        raise ValueError("need three valve commands: boom, arm, bucket")
+    return [c if isinstance(c, ValveCommandSpec) else _as_command(c) for c in commands]
+
+
+def simulate_excavator(
+    design,
+    scenario: Scenario | str | None = None,
+    formulation: str | None = None,
+    t_end_s: float | None = None,
+    *,
+    supply: str | Supply | None = None,
+    soil: bool | None = None,
+    commands=None,
+    initial_q=None,
+    initial_qd=None,
+    initial_pressures_pa=None,
+    output_step_s: float | None = None,
+    method: str | None = None,
+    rtol: float | None = None,
+    atol=None,
+    max_step_s: float = np.inf,
+    friction: bool = True,
+    leakage: bool = True,
+    pad_frequency_hz: float = PAD_FREQUENCY_HZ,
+    pad_damping_ratio: float = PAD_DAMPING_RATIO,
+) -> ExcavatorSimulation:
+    """Coupled hydraulic-mechanical simulation of the excavator (thesis Chapters 5.3, 7; section 8.2).
+
+    Three valve-controlled cylinders (the colleague's bank: 4-way valves with the signed,
+    regularised square root, laminar leakage, viscous friction, chambers with dead volumes, the
+    cavitation floor at the vapour pressure, port relief at the valve's maximum pressure, end stops
+    at x = 0 and x = stroke) drive the boom, arm and bucket.  Piston position x_j = L_j(q) - L_closed,
+    piston velocity r_j(q) qd_j (r19-r21, Eq 5.3); cylinder force F_j = p_A A_p - p_B A_a - R_N xdot
+    + F_stop; joint torque tau_j = r_j F_j (Eq 5.2).
+
+    Formulations
+    ------------
+    "mass-matrix" (default): states q, qd, p_A, p_B (+ p_s); M(q) qdd + h(q, qd) = tau with the
+    piston-and-rod masses reflected through the Jacobians (m_p r_j^2 on the diagonal of M and
+    m_p r_j (dr_j/dq_j) qd_j^2 in h, dr/dq analytic), which removes the derivative causality of the
+    thesis's bond graph exactly (section 8.2).
+    "pads": the thesis's Karnopp-Margolis fix (section 5.3): free links and pistons tied by stiff
+    spring-dampers tuned to ``pad_frequency_hz`` (200 Hz) with damping ratio ``pad_damping_ratio``
+    (0.5), see :class:`_PadSystem`.  End stops: the colleague's 1e9 N/m contact with the damping
+    made critical for the link inertia the piston carries (:func:`critical_end_stop_damping`).
+
+    Solver and tolerances
+    ---------------------
+    ``scipy.integrate.solve_ivp``, Radau by default (the scenario's ``solver.method``);
+    ``rtol`` = 1e-6 (the scenario's) and absolute tolerances 1e-8 rad (angles), 1e-5 rad/s (rates),
+    100 Pa (pressures, 7e-6 of the supply); in the pads formulation 1e-9 m (link centres and
+    pistons), 1e-8 rad, 1e-5 m/s and rad/s, 100 Pa.  On the default scenario this reproduces a
+    run at rtol 1e-8 (1e-10 rad, 1e-8 rad/s, 0.01 Pa) to 3e-7 rad in the joint angles, 1e-5 m/s in
+    the piston velocities and 8e-4 MPa in the pressures.  The mass-matrix formulation passes a
+    dense Jacobian: forward differences in q, qd and analytic pressure columns
+    (:meth:`_MassMatrixSystem.jacobian`); the pads formulation gives ``jac_sparsity``.  The run is
+    integrated piecewise between the command breakpoints (ramp ends, valve closures), so no step
+    straddles a kink or the sudden closure; the output is the solver's dense solution sampled on
+    the uniform grid of ``output_step_s`` (2 ms).  End-stop events are located by solve_ivp.
+
+    Parameters
+    ----------
+    design : Design
+        The machine (:func:`excavator_sizing.design.load_design`).
+    scenario : Scenario, path or None
+        The run; None loads ``data/scenarios/thesis-chapter7.toml`` (thesis Chapter 7: ramp to the
+        held opening over 1 s, all three cylinders extending, the bucket valve shut at 3 s).
+    formulation : str, optional
+        "mass-matrix" or "pads"; None takes the scenario's (default "mass-matrix").
+    t_end_s : float, optional
+        End time [s]; None takes the scenario's.
+    supply : str or supply record, optional
+        "constant" (ideal source at the design's supply pressure), "compensated" (pump with the
+        design's max flow, section 8.2), or a :class:`ConstantPressureSupply` /
+        :class:`CompensatedPumpSupply`; None takes the scenario's.
+    soil : bool, optional
+        Apply the design's digging force at the bucket tip (:func:`soil.design_tip_force`); None
+        takes the scenario's.
+    commands : sequence of 3, optional
+        Valve commands replacing the scenario's: :class:`ValveCommandSpec`, constants or f(t)
+        (only :class:`ValveCommandSpec` tells the integrator its breakpoints; for a callable with
+        kinks or jumps give ``max_step_s``).
+    initial_q, initial_qd : array_like (3,), optional
+        Start pose [rad] and rates [rad/s]; default :func:`retracted_start_pose` at rest.
+    initial_pressures_pa : (p_A (3,), p_B (3,)), optional
+        Initial chamber pressures [Pa]; default :func:`static_holding_pressures` (no initial jerk).
+    output_step_s : float, optional
+        Output grid step [s]; None takes the scenario's.
+    method, rtol, atol : optional
+        Solver method, relative and absolute tolerances (see above).
+    max_step_s : float, optional
+        Largest solver step [s] (default unbounded: the breakpoints do the job).
+    friction, leakage : bool, optional
+        False zeroes the piston friction / internal leakage (energy checks).
+    pad_frequency_hz, pad_damping_ratio : float, optional
+        Pad tuning of the "pads" formulation.
+
+    Returns
+    -------
+    ExcavatorSimulation
+    """
+    if scenario is None or isinstance(scenario, (str, bytes)) or hasattr(scenario, "__fspath__"):
+        scenario = load_scenario(scenario)
+    formulation = scenario.formulation if formulation is None else formulation
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"formulation must be one of {', '.join(FORMULATIONS)}, got {formulation!r}")
+    t_end = float(scenario.t_end_s if t_end_s is None else t_end_s)
+    soil = scenario.soil if soil is None else bool(soil)
+    step = float(scenario.output_step_s if output_step_s is None else output_step_s)
+    method = scenario.method if method is None else method
+    rtol = scenario.rtol if rtol is None else float(rtol)
+    supply = scenario.supply if supply is None else supply
+    if isinstance(supply, str):
+        supply_name = supply
+        supply = excavator_supply(design, supply, scenario.compensator_band_pa, scenario.hose_volume_m3)
+    else:
+        supply_name = "compensated" if isinstance(supply, CompensatedPumpSupply) else "constant"
+    cmds = _commands_for(scenario, commands)
+
+    model = ExcavatorModel(design)
+    bank, fluid = excavator_hydraulics(design, friction=friction, leakage=leakage)
+    bank = dataclasses.replace(bank, end_stop_damping_n_s_m=critical_end_stop_damping(
+        design, bank.end_stop_stiffness_n_m[:, 0]).reshape(3, 1))
+    hyd = _Hydraulics(bank, fluid, supply)
+    if formulation == "mass-matrix":
+        system = _MassMatrixSystem(model, hyd, soil)
+    else:
+        system = _PadSystem(model, hyd, soil, pad_frequency_hz, pad_damping_ratio,
+                            reflected_link_inertia_kg(design))
+
+    q0 = retracted_start_pose(design, scenario.nudge_m) if initial_q is None else np.asarray(initial_q, float)
+    qd0 = np.zeros(3) if initial_qd is None else np.asarray(initial_qd, float)
+    if initial_pressures_pa is None:
+        pa0, pb0 = static_holding_pressures(design, q0, soil)
+    else:
+        pa0, pb0 = (np.asarray(p, float) for p in initial_pressures_pa)
+    ps0 = supply.set_pressure_pa if hyd.pump else 0.0
+    if hyd.pump and supply.initial_pressure_pa is not None:
+        ps0 = supply.initial_pressure_pa
+    y0 = system.initial_state(q0, qd0, pa0, pb0, ps0)
+
+    # piecewise integration between command breakpoints
+    breaks = {p for c in cmds if isinstance(c, ValveCommandSpec) for p in c.breakpoints() if 0.0 < p < t_end}
+    edges = [0.0] + sorted(breaks) + [t_end]
+    n_out = int(math.floor(t_end / step + 1e-9)) + 1
+    grid = np.minimum(np.arange(n_out) * step, t_end)
+    atol_used = system.atol() if atol is None else atol
+    use_jac = method in ("Radau", "BDF", "LSODA")
+    sparsity = system.sparsity() if use_jac and not hasattr(system, "jacobian") else None
+    counter = [0]
+    samples_t, samples_y = [], []
+    events = {j: {"extended": None, "retracted": None} for j in JOINT_NAMES}
+    n_jac = n_lu = 0
+    start = time.perf_counter()
+    for k, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+        eps = 1e-12 * max(1.0, abs(b))
+        lo, hi = a + eps, b - eps
+
+        def fractions_at(t, lo=lo, hi=hi):
+            te = min(max(t, lo), hi)
+            return [float(c(te)) for c in cmds]
+
+        def rhs(t, y, fractions_at=fractions_at):
+            counter[0] += 1
+            return system.rhs(y, fractions_at(t))
+
+        def jac(t, y, fractions_at=fractions_at):
+            counter[0] += 6  # the forward differences of the mechanical columns
+            return system.jacobian(y, fractions_at(t))
+
+        options = {}
+        if use_jac:
+            options = {"jac": jac} if sparsity is None else {"jac_sparsity": sparsity}
+
+        def make_event(j, full):
+            stroke = model.stroke_m[j]
+
+            def event(t, y):
+                x = system.piston_position(j, y)
+                return x - stroke if full else x
+            event.direction = 1.0 if full else -1.0
+            return event
+
+        event_funcs = [make_event(j, full) for j in range(3) for full in (True, False)]
+        last = k == len(edges) - 2
+        inside = grid[(grid >= a) & ((grid < b) | last)]
+        t_eval = np.unique(np.concatenate([inside, [b]]))
+        solver = _DenseRadau if method == "Radau" and sparsity is None else method
+        sol = solve_ivp(rhs, (a, b), y0, method=solver, t_eval=t_eval, rtol=rtol, atol=atol_used, max_step=max_step_s,
+                        events=event_funcs, **options)
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp failed on [{a:g}, {b:g}] s: {sol.message}")
+        n_jac += sol.njev
+        n_lu += sol.nlu
+        for idx, t_events in enumerate(sol.t_events):
+            j, kind = JOINT_NAMES[idx // 2], ("extended", "retracted")[idx % 2]
+            if t_events.size and events[j][kind] is None:
+                events[j][kind] = float(t_events[0])
+        keep = np.isin(sol.t, inside)
+        samples_t.append(sol.t[keep])
+        samples_y.append(sol.y[:, keep])
+        y0 = sol.y[:, -1]
+    run_time = time.perf_counter() - start
+
+    t_out = np.concatenate(samples_t)
+    Y = np.concatenate(samples_y, axis=1)
+    st = system.unpack(design, Y)
+    # commands as applied: on a breakpoint, the value of the segment that starts there
+    seg = np.clip(np.searchsorted(edges, t_out, side="right") - 1, 0, len(edges) - 2)
+    frac = np.empty((3, t_out.size))
+    for i, t in enumerate(t_out):
+        a, b = edges[seg[i]], edges[seg[i] + 1]
+        eps = 1e-12 * max(1.0, abs(b))
+        te = min(max(t, a + eps), b - eps)
+        frac[:, i] = [c(te) for c in cmds]
+    x, v, pa, pb, ps = st["x"].T, st["v"].T, st["pa"].T, st["pb"].T, st["ps"]
+    flows, _, _, force = hyd.evaluate(x, v, pa, pb, ps, frac)
+    link_force = force.T if st["link_force"] is None else st["link_force"]
+    drawn = flows.supply_flow_m3_s.sum(axis=0)
+    stroke = np.array(model.stroke_m)
+    tolerances = {"method": method, "rtol": rtol,
+                  "atol": np.asarray(atol_used, float).tolist() if np.ndim(atol_used) else float(atol_used),
+                  "atol_states": ("q [rad] x3, qd [rad/s] x3, p_A [Pa] x3, p_B [Pa] x3" if formulation == "mass-matrix"
+                                  else "X, Y [m], phi [rad] x3 links; U, V [m/s], omega [rad/s] x3; x_p [m] x3; "
+                                       "v_p [m/s] x3; p_A x3, p_B x3 [Pa]") + (", p_s [Pa]" if hyd.pump else ""),
+                  "piecewise_segments_s": edges}
+    if formulation == "pads":
+        tolerances["pad_frequency_hz"] = pad_frequency_hz
+        tolerances["pad_damping_ratio"] = pad_damping_ratio
+    return ExcavatorSimulation(
+        time_s=t_out, q=st["q"], qd=st["qd"], piston_position_m=st["x"], piston_velocity_m_s=st["v"],
+        head_pressure_pa=st["pa"], rod_pressure_pa=st["pb"], flow_m3_s=flows.head_valve_flow_m3_s.T,
+        rod_flow_m3_s=flows.rod_valve_flow_m3_s.T, spool_opening=frac.T, cylinder_force_n=link_force,
+        joint_torque_nm=st["jac"] * link_force, end_stop=(st["x"] <= 0.0) | (st["x"] >= stroke),
+        supply_flow_m3_s=np.asarray(hyd.pump_flow(ps, drawn), float), supply_pressure_pa=np.asarray(ps, float),
+        formulation=formulation, supply_model=supply_name, design_name=design.name, scenario_name=scenario.name,
+        soil=soil, tolerances=tolerances, run_time_s=run_time, n_rhs_evaluations=counter[0],
+        n_jacobian_evaluations=n_jac, n_lu_decompositions=n_lu, events=events, stroke_m=tuple(model.stroke_m),
+        left_joint_range_s=_left_range(design, t_out, st["q"]))
+
+
+def _left_range(design, t, q, tolerance_rad: float = 1e-3) -> dict:
+    ranges = kinematics.joint_ranges(design)
+    out = {}
+    for i, j in enumerate(JOINT_NAMES):
+        outside = np.flatnonzero((q[:, i] < ranges[i, 0] - tolerance_rad) | (q[:, i] > ranges[i, 1] + tolerance_rad))
+        out[j] = float(t[outside[0]]) if outside.size else None
+    return out
