@@ -299,7 +299,7 @@ def cli_report(tmp_path_factory):
     keep = tuple(p for p in report.PLOTS if p[3] in ("plot_soil", "plot_flows", "plot_arm"))
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(cwd)
-        mp.setattr(report, "PLOTS", keep)
+        mp.setattr(report.figures, "PLOTS", keep)
         mp.setattr(report, "run_simulation", lambda design, progress=None: (None, "skipped in this test"))
         r = CliRunner().invoke(main, ["report"], env={"NO_COLOR": "1"})
     return cwd, r
@@ -321,7 +321,7 @@ def test_report_default_folder_and_quiet_progress(cli_report):
 
 
 def test_report_records_the_overrides(tmp_path, monkeypatch):
-    monkeypatch.setattr(report, "PLOTS", report.PLOTS[:1])
+    monkeypatch.setattr(report.figures, "PLOTS", report.PLOTS[:1])
     out = tmp_path / "variant"
     r = run("report", "--quiet", "--no-simulation", "--out", str(out), *PASSING)
     assert r.exit_code == 0 and r.output == ""

@@ -247,7 +247,7 @@ def small_plots(monkeypatch):
     """Three plots (the soil curve, the bore curves, the arm), so that the writing mechanics run quickly."""
     keep = [p for p in report.PLOTS if p[3] in ("plot_soil", "plot_bore_curves", "plot_arm")]
     assert [p[3] for p in keep] == ["plot_soil", "plot_bore_curves", "plot_arm"]
-    monkeypatch.setattr(report, "PLOTS", tuple(keep))
+    monkeypatch.setattr(report.figures, "PLOTS", tuple(keep))
 
 
 @pytest.mark.parametrize("jobs", ["1", "2"])
@@ -263,7 +263,7 @@ def test_interrupted_report_leaves_the_previous_one_intact(tmp_path, generated, 
     def broken(data, path):
         raise exc("interrupted while drawing")
 
-    monkeypatch.setattr(report, "plot_bore_curves", broken)
+    monkeypatch.setattr(report.figures, "plot_bore_curves", broken)
     with pytest.raises(exc):
         report.write_report(design, sized, target)
     assert _tree(target) == before, "the previous report was modified"
@@ -271,7 +271,7 @@ def test_interrupted_report_leaves_the_previous_one_intact(tmp_path, generated, 
 
 
 def test_interrupted_first_report_leaves_nothing(tmp_path, design, sized, monkeypatch, small_plots):
-    monkeypatch.setattr(report, "plot_soil", lambda data, path: (_ for _ in ()).throw(RuntimeError("boom")))
+    monkeypatch.setattr(report.figures, "plot_soil", lambda data, path: (_ for _ in ()).throw(RuntimeError("boom")))
     with pytest.raises(RuntimeError):
         report.write_report(design, sized, tmp_path / "new")
     assert list(tmp_path.iterdir()) == []
@@ -335,7 +335,7 @@ def test_generate_stops_the_background_simulation_on_interruption(tmp_path, desi
 
     monkeypatch.setenv("EXCAVATOR_SIZE_JOBS", "2")
     monkeypatch.setattr(report, "run_simulation", slow_simulation)
-    monkeypatch.setattr(report, "plot_bore_curves", lambda data, path: (_ for _ in ()).throw(KeyboardInterrupt()))
+    monkeypatch.setattr(report.figures, "plot_bore_curves", lambda data, path: (_ for _ in ()).throw(KeyboardInterrupt()))
     t0 = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
         report.generate(design, tmp_path / "r")

@@ -1,0 +1,203 @@
+"""The report folder: CSV tables, PNG plots, ``summary.json`` and ``summary.md``.
+
+This package holds the pipeline (:func:`generate`, :func:`write_report`, :func:`write_simulation`)
+and re-exports the public API; the parts live in
+
+- :mod:`.folder`: the marker, refusal of foreign targets, the atomic folder (shared by ``report``
+  and ``simulate --out``);
+- :mod:`.tables`: CSV formatting, the time-series column contract, the table writers;
+- :mod:`.data`: :class:`ReportData`, gathered from the sizing once;
+- :mod:`.figures`: one drawing function per thesis figure, ``PLOTS`` and ``SIMULATION_PLOTS``;
+- :mod:`.markdown`: ``summary.json`` and ``summary.md``;
+- :mod:`.workers`: the drawing pool and the background simulation process.
+
+The report only formats and draws: every number comes from :mod:`excavator_sizing.sizing`
+(and, when present, :mod:`excavator_sizing.simulation`). matplotlib is imported lazily, inside
+the drawing code, so that importing this module stays cheap; pandas is never needed here.
+
+The folder is a contract (spreadsheets and scripts read it)::
+
+    <report>/
+      .excavator-size-report         marker: this folder is a report of this tool (JSON)
+      summary.json                   verdict, sizes, margins, flags, assumptions, tool version, design hash
+      summary.md                     human index with the plots embedded and the thesis comparison
+      sweep.csv                      one row per motion case and load: peak |torque| per joint, peak powers, critical
+      sizing.csv                     one row per cylinder: peak forces, optimal and catalogue bores (mm, in), ports, buckling
+      power.csv                      one row per power basis: peaks, engine rating, margin, minimum cycle time
+      limits.csv                     one row per limit of the CI gate (excavator-size check), with its margin
+      flags.csv                      one row per flag raised by the sizing
+      thesis_comparison.csv          quantity, unit, thesis, tool, relative_difference, reason
+      soil.csv                       N-factors against the slip angle
+      timeseries/<load>-<CASE>.csv   one row per time sample (columns: TIMESERIES_COLUMNS, then extras)
+      plots/*.png                    one figure per thesis figure (PLOTS), and the arm in several poses
+
+CSV files are UTF-8, comma separated, with a header row and no index column; numbers are written
+with ``repr`` (the shortest text that reads back to the same double), booleans as true/false,
+missing values as empty cells. Time series are at the catalogue bores the sizing chose.
+
+Writing is atomic: everything goes into a temporary folder beside the target (``.tmp-<name>-*``),
+which is renamed into place only when complete. An interrupted run removes its temporary folder and
+leaves the previous report as it was; an existing folder without the marker is never touched.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .data import FREE_CASE, ReportData, collect
+from .figures import PLOTS, SIMULATION_PLOTS, draw, plot_list
+from .folder import MARKER, TOOL, ReportError, _write_text, atomic_folder, check_target
+from .markdown import DEPARTURES, _simulation_summary, _source_label, summary_dict, summary_markdown
+from .tables import (TIMESERIES_COLUMNS, _sim_columns, _write_tables, _write_timeseries, columns_to_csv,
+                     rows_to_csv, timeseries_columns)
+from .workers import Background, _draw_all, _jobs
+
+__all__ = ["MARKER", "TOOL", "TIMESERIES_COLUMNS", "DEPARTURES", "FREE_CASE", "PLOTS", "SIMULATION_PLOTS",
+           "Background", "ReportData", "ReportError", "atomic_folder", "check_target", "collect", "columns_to_csv",
+           "draw", "generate", "plot_list", "rows_to_csv", "run_simulation", "summary_dict", "summary_markdown",
+           "timeseries_columns", "write_report", "write_simulation"]
+
+
+def write_report(design, result, target, check=None, simulation=None, progress=None, overrides=(),
+                 simulation_note: str = "") -> Path:
+    """Write the report folder for a sized design, atomically. Returns the folder.
+
+    Parameters
+    ----------
+    design : Design
+    result : sizing.SizingResult
+        From :func:`excavator_sizing.sizing.size_design`.
+    target : path
+        The report folder (created or replaced; an existing non-report folder is refused).
+    check : sizing.CheckResult, optional
+        The CI-gate verdict (computed when omitted).
+    simulation : object, optional
+        A coupled forward-dynamics result to draw (skipped when None), or a :class:`Background`
+        whose result is ``(simulation, note)``, awaited after the sizing plots are drawn.
+    progress : callable(description, completed, total), optional
+        Called before each step.
+    overrides : sequence of str
+        The ``--set`` overrides applied to the design, recorded in the summary.
+    simulation_note : str
+        Why the simulation is missing (or a remark on it), recorded in the summaries.
+    """
+    target = check_target(Path(target))
+    progress = progress or (lambda *a, **k: None)
+    progress("collecting the results", 0, None)
+    pending = simulation if isinstance(simulation, Background) else None
+    data = collect(design, result, check, None if pending else simulation, overrides, simulation_note)
+    plots = plot_list(data)
+    total = 3 + len(plots) + (len(SIMULATION_PLOTS) if pending else 0)
+    with atomic_folder(target, "report", design.name) as tmp:
+        (tmp / "plots").mkdir()
+        files: list[str] = []
+
+        def tables():
+            progress("writing the tables", 0, total)
+            files.extend(_write_tables(data, tmp))
+            progress("writing the time series", 1, total)
+            files.extend(_write_timeseries(data, tmp))
+
+        drawn = _draw_all(data, plots, tmp / "plots", progress, 2, total, tables)
+        if pending is not None:
+            progress("waiting for the simulation", 2 + len(plots), total)
+            data.simulation, data.simulation_note = pending.result()
+            if data.simulation is not None:
+                _write_text(tmp / "simulation.csv", columns_to_csv(_sim_columns(data)))
+                files.append("simulation.csv")
+                drawn += _draw_all(data, SIMULATION_PLOTS, tmp / "plots", progress, 2 + len(plots), total, lambda: None)
+            plots = plot_list(data)
+        files += [f"plots/{f}" for f in drawn]
+        progress("writing the summary", total - 1, total)
+        files += ["summary.json", "summary.md"]
+        _write_text(tmp / "summary.json", json.dumps(summary_dict(data, files), indent=2, allow_nan=False) + "\n")
+        _write_text(tmp / "summary.md", summary_markdown(data, plots))
+        progress("renaming into place", total, total)
+    return target
+
+
+# ----------------------------------------------------------------------------- the whole pipeline
+
+
+def run_simulation(design, progress=None):
+    """The coupled forward-dynamics run for the report: (result, note); (None, why) when unavailable.
+
+    The simulation is optional for the report: a missing module or function, or a run that fails,
+    gives a note (shown in the summaries and by the CLI) instead of stopping the sizing report.
+    """
+    try:
+        from .. import simulation as simulation_module
+    except ImportError as exc:
+        return None, f"the simulation module cannot be imported ({exc})"
+    run = getattr(simulation_module, "simulate_excavator", None)
+    if run is None:
+        return None, "this version has no coupled simulation (simulation.simulate_excavator)"
+    if progress is not None:
+        progress("simulating the coupled machine", 0, None)
+    try:
+        return run(design), ""
+    except Exception as exc:  # noqa: BLE001 - reported as a note; the sizing report is still written
+        return None, f"the simulation failed: {type(exc).__name__}: {exc}"
+
+
+def generate(design, target, overrides=(), progress=None, simulate=True):
+    """Size, check, simulate (when available) and write the report folder: what ``excavator-size report`` does.
+
+    With worker processes available (:func:`_jobs`), the simulation runs in a forked process while
+    the sizing tables and plots are written. Returns (folder, sizing result, check result, simulation note).
+    """
+    from .. import sizing
+
+    target = check_target(Path(target))
+    progress = progress or (lambda *a, **k: None)
+    background = Background(run_simulation, design) if simulate and _jobs(2) > 1 else None
+    try:
+        progress("sizing the design", 0, None)
+        result = sizing.size_design(design)
+        progress("checking the limits", 0, None)
+        check = sizing.check_design(design)
+        if background is not None:
+            simulation, note = background, ""
+        elif simulate:
+            simulation, note = run_simulation(design, progress)
+        else:
+            simulation, note = None, "not requested (--no-simulation)"
+        folder = write_report(design, result, target, check=check, simulation=simulation, progress=progress,
+                              overrides=overrides, simulation_note=note)
+        if background is not None:
+            note = background.result()[1]
+    finally:
+        if background is not None:
+            background.cancel()
+    return folder, result, check, note
+
+
+def write_simulation(design, simulation, target, overrides=(), progress=None) -> Path:
+    """Write one coupled simulation into a folder, atomically: ``simulation.csv``, ``summary.json``
+    (the run's facts) and the thesis Chapter 7 plots (``plots/fig7-*.png``). Returns the folder."""
+    progress = progress or (lambda *a, **k: None)
+    data = ReportData(design=design, result=None, check=None, series={}, initial={}, design_bores={}, thesis=[],
+                      free_case="", dig_case="", catalogue_bores_m=np.zeros(0), simulation=simulation,
+                      overrides=tuple(overrides))
+    total = 2 + len(SIMULATION_PLOTS)
+    with atomic_folder(Path(target), "simulation", design.name) as tmp:
+        (tmp / "plots").mkdir()
+        files = ["simulation.csv"]
+
+        def table():
+            progress("writing simulation.csv", 0, total)
+            _write_text(tmp / "simulation.csv", columns_to_csv(_sim_columns(data)))
+
+        files += [f"plots/{f}" for f in _draw_all(data, SIMULATION_PLOTS, tmp / "plots", progress, 1, total, table)]
+        files.append("summary.json")
+        summary = {"tool": {"name": TOOL, "version": __version__},
+                   "design": {"name": design.name, "title": design.title, "source": _source_label(design),
+                              "sha256": design.sha256, "overrides": list(overrides)},
+                   "simulation": _simulation_summary(data), "files": files}
+        _write_text(tmp / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
+        progress("renaming into place", total, total)
+    return Path(target)

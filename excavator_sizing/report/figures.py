@@ -1,0 +1,527 @@
+"""The report's plots: one drawing function per thesis figure (Chapters 3, 6 and 7) and the arm in
+several poses; ``PLOTS``/``SIMULATION_PLOTS`` list them (file, caption, thesis figure, function name).
+
+matplotlib is imported lazily (object API on the Agg canvas, no pyplot), so importing this module
+stays cheap. Only drawing: every number comes from :class:`~excavator_sizing.report.data.ReportData`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..design import JOINTS
+from .data import ReportData
+from .tables import _sim_columns
+
+# ----------------------------------------------------------------------------- plots
+
+
+RC = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8, "axes.grid": True,
+      "grid.alpha": 0.3, "savefig.dpi": 100, "figure.dpi": 100}
+
+
+def _mpl():
+    """A figure factory, imported on first use (never at module import): matplotlib's object API
+    on the Agg canvas (no pyplot, no global figure state, no display needed)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    def new_figure(figsize):
+        fig = Figure(figsize=figsize)
+        FigureCanvasAgg(fig)
+        return fig
+
+    return new_figure
+
+
+def _figure(width_in: float, height_in: float, nrows: int = 1, sharex: bool = False, title_lines: int = 1):
+    """A figure with fixed margins in inches (cheaper than a layout engine: one draw per save)."""
+    fig = _mpl()((width_in, height_in))
+    top = 0.28 + 0.18 * title_lines
+    gap = 0.12 if sharex else 0.55
+    fig.subplots_adjust(left=0.85 / width_in, right=1 - 0.2 / width_in, bottom=0.5 / height_in,
+                        top=1 - top / height_in, hspace=gap * nrows / max(height_in - top - 0.5, 1e-3))
+    axes = fig.subplots(nrows, 1, sharex=sharex)
+    return fig, axes
+
+
+def _save(fig, path: Path) -> None:
+    fig.savefig(path, format="png", metadata={"Software": None})
+
+
+SCALE = {  # column suffix -> (factor, unit label)
+    "angle_rad": (180 / math.pi, "deg"), "rate_rad_s": (180 / math.pi, "deg/s"), "accel_rad_s2": (180 / math.pi, "deg/s²"),
+    "torque_Nm": (1e-3, "kN m"), "power_W": (1e-3, "kW"), "cylinder_force_N": (1e-3, "kN"),
+    "pressure_drop_Pa": (1e-6, "MPa"), "valve_drop_Pa": (1e-6, "MPa"), "flow_m3_s": (6e4, "L/min"),
+}
+
+
+def _scale(column: str):
+    for suffix, s in SCALE.items():
+        if column.endswith(suffix):
+            return s
+    return 1.0, ""
+
+
+def _case_panels(path, series: dict, load: str, featured: str, quantity: str, label: str, title: str,
+                 extra_panel=None, hlines=None):
+    """One panel per joint (and an optional fourth): every case thin, the featured case bold."""
+    n = 3 + (1 if extra_panel else 0)
+    fig, axes = _figure(7.5, 1.9 * n + 1.0, n, sharex=True)
+    panels = [(f"{j}_{quantity}", f"{j} {label}") for j in JOINTS]
+    if extra_panel:
+        panels.append(extra_panel[:2])
+    for k, (ax, (col, ylabel)) in enumerate(zip(axes, panels)):
+        factor, unit = _scale(col)
+        for (ld, case), cols in series.items():
+            if ld != load or case == featured:
+                continue
+            ax.plot(cols["time_s"], np.asarray(cols[col]) * factor, lw=0.7, color="0.7", zorder=1)
+        cols = series[(load, featured)]
+        ax.plot(cols["time_s"], np.asarray(cols[col]) * factor, lw=1.8, color="C0", zorder=3, label=f"case {featured}")
+        if extra_panel and k == n - 1 and len(extra_panel) > 2:
+            for extra_col, extra_label, colour in extra_panel[2]:
+                f2, _ = _scale(extra_col)
+                ax.plot(cols["time_s"], np.asarray(cols[extra_col]) * f2, lw=1.4, color=colour, zorder=3, label=extra_label)
+        for line in (hlines or {}).get(k, ()):
+            value, text, colour = line
+            ax.axhline(value, color=colour, lw=1.0, ls="--", zorder=2, label=text)
+        ax.set_ylabel(f"{ylabel} [{unit}]")
+    axes[0].plot([], [], lw=0.7, color="0.7", label="other cases")
+    axes[0].legend(loc="best")
+    if extra_panel:
+        axes[-1].legend(loc="best")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    _save(fig, path)
+
+
+def plot_soil(data: ReportData, path: Path):
+    """N_w (and N_c, N_q) against the slip angle (thesis Fig 3.9)."""
+    curve = data.result.soil_curve
+    soil = data.result.soil
+    beta = np.degrees(curve["beta_rad"])
+    fig, ax = _figure(7.0, 4.4)
+    ax.plot(beta, curve["N_w"], lw=1.8, label="N_w (Eq 3.35)")
+    ax.plot(beta, curve["N_c"], lw=1.0, ls="--", label="N_c (Eq 3.36)")
+    ax.plot(beta, curve["N_q"], lw=1.0, ls=":", label="N_q (Eq 3.37)")
+    ax.axvline(np.degrees(soil["beta_rad"]), color="k", lw=0.8, ls="--",
+               label=f"slip angle beta = {np.degrees(soil['beta_rad']):.1f} deg")
+    ax.axhline(0.0, color="0.4", lw=0.6)
+    ax.set_ylim(-3.0, 6.0)
+    ax.set_xlabel("slip angle beta [deg]")
+    ax.set_ylabel("N-factor [-]")
+    ax.set_title(f"N-factors against slip angle, cutting angle alpha = {np.degrees(soil['alpha_rad']):.2f} deg "
+                 "(thesis Fig 3.9)")
+    ax.legend(loc="upper right")
+    _save(fig, path)
+
+
+def plot_angles(data, path):
+    _case_panels(path, data.series, "free", data.free_case, "angle_rad", "angle theta",
+                 f"Joint angle trajectories, {data.design.duty.profile} profile, "
+                 f"{data.result.cycle_time_s:g} s cycle (thesis Fig 6.4)")
+
+
+def plot_rates(data, path):
+    _case_panels(path, data.series, "free", data.free_case, "rate_rad_s", "rate",
+                 "Joint angular velocities (thesis Fig 6.5)")
+
+
+def plot_accelerations(data, path):
+    _case_panels(path, data.series, "free", data.free_case, "accel_rad_s2", "acceleration",
+                 "Joint angular accelerations (thesis Fig 6.6)")
+
+
+def plot_torques_free_ree(data, path):
+    _featured_torques(data, path, "free", "REE", "Joint torques in free space, case REE (thesis Fig 6.9)")
+
+
+def plot_torques_free_err(data, path):
+    _featured_torques(data, path, "free", "ERR", "Joint torques in free space, case ERR (thesis Fig 6.10)")
+
+
+def plot_torques_digging(data, path):
+    _featured_torques(data, path, "digging", data.dig_case,
+                      f"Joint torques digging ({data.result.soil['force_N']/1e3:.2f} kN at the tip), "
+                      f"case {data.dig_case} (thesis Fig 6.11)")
+
+
+def _featured_torques(data, path, load, case, title):
+    if (load, case) not in data.series:
+        case = data.free_case
+    _case_panels(path, data.series, load, case, "torque_Nm", "torque", title)
+
+
+def _power_figure(data, path, series, load, case, cycle_time, title):
+    rated = data.design.engine.rated_power_w * 1e-3
+    _case_panels(path, series, load, case, "power_W", "power", title,
+                 extra_panel=("total_power_W", "total power", [("pump_power_W", "pump shaft power p_s Q / eta", "C3")]),
+                 hlines={3: [(rated, f"engine rating {rated:.2f} kW", "k")]})
+
+
+def plot_power_free_initial(data, path):
+    t = data.result.initial_cycle_time_s
+    _power_figure(data, path, data.initial, "free", data.free_case, t,
+                  f"Joint powers in free space at the initial {t:g} s cycle (thesis Fig 6.12)")
+
+
+def plot_power_digging_initial(data, path):
+    t = data.result.initial_cycle_time_s
+    _power_figure(data, path, data.initial, "digging", data.dig_case, t,
+                  f"Joint powers digging at the initial {t:g} s cycle (thesis Fig 6.13)")
+
+
+def plot_power_digging_final(data, path):
+    t = data.result.cycle_time_s
+    _power_figure(data, path, data.series, "digging", data.dig_case, t,
+                  f"Joint powers digging at the {t:g} s cycle (thesis Fig 6.14)")
+
+
+def plot_forces_free(data, path):
+    _case_panels(path, data.series, "free", data.free_case, "cylinder_force_N", "cylinder force",
+                 "Cylinder forces in free space, positive pushing (thesis Fig 6.15)")
+
+
+def plot_forces_digging(data, path):
+    _case_panels(path, data.series, "digging", data.dig_case, "cylinder_force_N", "cylinder force",
+                 "Cylinder forces digging, positive pushing (thesis Fig 6.16)")
+
+
+def _supply_lines(data):
+    ps = data.design.pump.supply_pressure_pa * 1e-6
+    return {k: [(ps, f"supply pressure {ps:g} MPa", "C3"), (-ps, None, "C3")] for k in range(3)}
+
+
+def plot_dp_design_bores(data, path):
+    bores = ", ".join(f"{c.bore_m*1e3:.1f}" for c in data.design.cylinders)
+    _case_panels(path, data.design_bores, "digging", data.dig_case, "pressure_drop_Pa", "cylinder dp",
+                 f"Cylinder pressure drops digging, design bores {bores} mm (thesis Fig 6.17)", hlines=_supply_lines(data))
+
+
+def plot_valve_dp_design_bores(data, path):
+    bores = ", ".join(f"{c.bore_m*1e3:.1f}" for c in data.design.cylinders)
+    _case_panels(path, data.design_bores, "digging", data.dig_case, "valve_drop_Pa", "valve dp",
+                 f"Valve pressure drops digging, design bores {bores} mm (thesis Fig 6.18)",
+                 hlines={k: [(0.0, "no pressure left", "C3")] for k in range(3)})
+
+
+def plot_dp_sized_bores(data, path):
+    bores = ", ".join(f"{b*1e3:.1f}" for b in data.catalogue_bores_m)
+    _case_panels(path, data.series, "digging", data.dig_case, "pressure_drop_Pa", "cylinder dp",
+                 f"Cylinder pressure drops digging, catalogue bores {bores} mm (thesis Fig 6.20)", hlines=_supply_lines(data))
+
+
+def plot_valve_dp_sized_bores(data, path):
+    bores = ", ".join(f"{b*1e3:.1f}" for b in data.catalogue_bores_m)
+    _case_panels(path, data.series, "digging", data.dig_case, "valve_drop_Pa", "valve dp",
+                 f"Valve pressure drops digging, catalogue bores {bores} mm (thesis Fig 6.21)",
+                 hlines={k: [(0.0, "no pressure left", "C3")] for k in range(3)})
+
+
+def plot_bore_curves(data, path):
+    """Peak required pressure against bore, one panel per cylinder (thesis Fig 6.19)."""
+    fig, axes = _figure(7.5, 7.6, 3)
+    ps = data.design.pump.supply_pressure_pa * 1e-6
+    for ax, j, row in zip(axes, JOINTS, data.result.cylinders):
+        c = data.result.bore_curves[j]
+        d = np.asarray(c["bore_m"]) * 1e3
+        ax.plot(d, np.asarray(c["peak_pressure_pa"]) * 1e-6, lw=1.8, label=f"{data.result.area_rule} area rule")
+        if "peak_pressure_full_area_pa" in c:
+            ax.plot(d, np.asarray(c["peak_pressure_full_area_pa"]) * 1e-6, lw=1.0, ls="--", label="full piston area (thesis)")
+        ax.axhline(ps, color="C3", lw=1.0, ls="--", label=f"supply pressure {ps:g} MPa")
+        if row.get("optimal_bore_mm") is not None and math.isfinite(row["optimal_bore_mm"]):
+            ax.axvline(row["optimal_bore_mm"], color="k", lw=0.8, ls=":", label=f"optimal {row['optimal_bore_mm']:.1f} mm")
+        ax.axvline(row["catalogue_bore_mm"], color="C2", lw=1.0, label=f"catalogue {row['catalogue_bore_mm']:.2f} mm")
+        ax.set_ylim(0, 3 * ps)
+        ax.set_xlabel(f"{j} bore [mm]")
+        ax.set_ylabel("peak |dp| [MPa]")
+        ax.legend(loc="upper right")
+    fig.suptitle("Peak cylinder pressure against bore over the sizing envelope (thesis Fig 6.19)")
+    _save(fig, path)
+
+
+def plot_flows(data, path):
+    """Total and per-cylinder flows (thesis Fig 6.22)."""
+    max_flow = data.design.pump.max_flow_m3_s * 6e4
+    valve_flow = data.design.valves.max_flow_m3_s * 6e4
+    _case_panels(path, data.series, "digging", data.dig_case, "flow_m3_s", "flow",
+                 f"Flows to the cylinders digging, case {data.dig_case} (thesis Fig 6.22)",
+                 extra_panel=("total_flow_m3_s", "total pump flow"),
+                 hlines={3: [(max_flow, f"pump rating {max_flow:g} L/min", "C3")],
+                         **{k: [(valve_flow, f"valve rating {valve_flow:g} L/min", "C1"),
+                                (-valve_flow, None, "C1")] for k in range(3)}})
+
+
+def _valve_figure(data, path, load, which, title):
+    fig, axes = _figure(7.5, 8.0, 3)
+    margin = data.design.sizing.valve_flow_margin
+    for ax, j, row in zip(axes, JOINTS, data.result.cylinders):
+        vc = data.result.valve_curves[j]
+        dp_axis = np.asarray(vc["characteristic_drop_pa"]) * 1e-6
+        for (ld, case), cols in data.series.items():
+            if ld != load:
+                continue
+            bold = case == (data.free_case if load == "free" else data.dig_case)
+            ax.plot(np.abs(cols[f"{j}_flow_m3_s"]) * 6e4, np.asarray(cols[f"{j}_valve_drop_Pa"]) * 1e-6,
+                    lw=1.6 if bold else 0.6, color="C0" if bold else "0.65", zorder=3 if bold else 1,
+                    label=f"demand, case {case}" if bold else None)
+        if which == "design":
+            curve = vc["characteristic_design_m3_s"]
+            label = f"full-open characteristic, design port r = {data.design.valves.port_radius_m*1e3:.2f} mm"
+        else:
+            curve = vc["characteristic_catalogue_m3_s"]
+            label = f"full-open characteristic, catalogue port {row['catalogue_port_diameter_in']:.4g} in"
+            ax.plot(np.asarray(vc["characteristic_optimal_m3_s"]) * 6e4, dp_axis, color="C2", lw=1.0, ls=":",
+                    label=f"optimal port r = {row['optimal_port_radius_mm']:.2f} mm")
+        curve = np.asarray(curve) * 6e4
+        ax.plot(curve, dp_axis, color="C3", lw=1.4, label=label)
+        ax.plot(curve * (1 - margin), dp_axis, color="C3", lw=0.8, ls="--", label=f"{margin*100:g} % margin")
+        demand = max(float(np.max(np.abs(c[f"{j}_flow_m3_s"]))) for (ld, _), c in data.series.items() if ld == load)
+        ax.set_xlim(0, max(1e-9, 1.6 * demand * 6e4))
+        ax.set_ylim(min(0.0, *(float(np.min(c[f"{j}_valve_drop_Pa"])) * 1e-6 for (ld, _), c in data.series.items() if ld == load)),
+                    data.design.pump.supply_pressure_pa * 1.05e-6)
+        ax.set_xlabel(f"{j} valve flow |Q| [L/min]")
+        ax.set_ylabel("valve dp [MPa]")
+        ax.legend(loc="lower right")
+    fig.suptitle(title)
+    _save(fig, path)
+
+
+def plot_valve_free_design(data, path):
+    _valve_figure(data, path, "free", "design", "Valve dp against flow in free space, design ports (thesis Fig 6.23)")
+
+
+def plot_valve_digging_design(data, path):
+    _valve_figure(data, path, "digging", "design", "Valve dp against flow digging, design ports (thesis Fig 6.24)")
+
+
+def plot_valve_free_sized(data, path):
+    _valve_figure(data, path, "free", "sized", "Valve dp against flow in free space, sized ports (thesis Fig 6.25)")
+
+
+def plot_valve_digging_sized(data, path):
+    _valve_figure(data, path, "digging", "sized", "Valve dp against flow digging, sized ports (thesis Fig 6.26)")
+
+
+PIN_LABELS = {"boom_barrel": "E", "boom_rod": "B", "arm_barrel": "I", "arm_rod": "F", "bucket_barrel": "J"}
+
+
+def _arm_bodies(design):
+    """Pin names of each body in drawing order (first two: the link line)."""
+    bodies = {"boom": ["A", "C"], "arm": ["C", "D"], "bucket": ["D", "N"]}
+    if design.linkage is not None:
+        bodies["arm"].append("L")
+        bodies["bucket"].append("G")
+    for j in JOINTS:
+        cyl = getattr(design.cylinders, j)
+        for end, pin in (("barrel", cyl.barrel_pin), ("rod", cyl.rod_pin)):
+            if pin.body in bodies:
+                bodies[pin.body].append(f"{j}_{end}")
+    return bodies
+
+
+def _draw_pose(ax, design, pts, k, bodies, colours):
+    """One pose: bodies as outlined plates, link lines, the four-bar, cylinders (barrel and rod), pins."""
+    for body, names in bodies.items():
+        poly = np.array([pts[n][k] for n in names])
+        colour = colours[body]
+        if len(poly) >= 3:
+            centre = poly.mean(axis=0)
+            order = np.argsort(np.arctan2(poly[:, 1] - centre[1], poly[:, 0] - centre[0]))
+            ax.fill(poly[order, 0], poly[order, 1], color=colour, alpha=0.18, lw=0)
+            ax.plot(np.r_[poly[order, 0], poly[order[0], 0]], np.r_[poly[order, 1], poly[order[0], 1]],
+                    color=colour, lw=0.8)
+        a, b = pts[names[0]][k], pts[names[1]][k]
+        ax.plot([a[0], b[0]], [a[1], b[1]], color=colour, lw=2.8, solid_capstyle="round")
+    if design.linkage is not None:
+        for a, b in (("L", "K"), ("K", "G")):
+            ax.plot([pts[a][k][0], pts[b][k][0]], [pts[a][k][1], pts[b][k][1]], color="0.35", lw=1.8)
+    base = [n for n in ("A", "boom_barrel") if n in pts]
+    ax.plot([pts[n][k][0] for n in base], [pts[n][k][1] for n in base], color="k", lw=3.0)
+    for j in JOINTS:
+        cyl = getattr(design.cylinders, j)
+        p0, p1 = pts[f"{j}_barrel"][k], pts[f"{j}_rod"][k]
+        length = float(np.hypot(*(p1 - p0)))
+        u = (p1 - p0) / length
+        barrel_end = p0 + u * min(length, cyl.closed_length_m - cyl.bracket_rod_m)
+        ax.plot([p0[0], barrel_end[0]], [p0[1], barrel_end[1]], color="C3", lw=5.5, solid_capstyle="butt", alpha=0.85)
+        ax.plot([barrel_end[0], p1[0]], [barrel_end[1], p1[1]], color="0.15", lw=1.8)
+    names = sorted({n for ns in bodies.values() for n in ns} | ({"K"} if design.linkage is not None else set()))
+    xy = np.array([pts[n][k] for n in names])
+    ax.plot(xy[:, 0], xy[:, 1], "o", ms=4, mfc="white", mec="k", mew=0.9, zorder=5)
+    for n in names:
+        label = PIN_LABELS.get(n, n if len(n) <= 2 else None)
+        if label:
+            ax.annotate(label, pts[n][k], textcoords="offset points", xytext=(4, 3), fontsize=7, zorder=6)
+
+
+def plot_arm(data, path):
+    """The machine analysed: links, pins and cylinders in four poses across the digging case."""
+    from ..kinematics import link_points
+
+    design = data.design
+    cols = data.series[("digging", data.dig_case)]
+    t = np.asarray(cols["time_s"])
+    q_all = np.stack([cols[f"{j}_angle_rad"] for j in JOINTS], axis=1)
+    idx = np.round(np.linspace(0, len(t) - 1, 4)).astype(int)
+    pts = link_points(design, q_all[idx])
+    tip = link_points(design, q_all)["N"]
+    bodies = _arm_bodies(design)
+    colours = {"boom": "C0", "arm": "C2", "bucket": "C1"}
+    every = np.concatenate([p for p in pts.values()] + [tip])
+    lo, hi = every.min(axis=0), every.max(axis=0)
+    pad = 0.06 * float(max(hi - lo))
+    span = (hi - lo) + 2 * pad
+    panel_w = 3.7
+    panel_h = float(np.clip(panel_w * span[1] / span[0], 2.0, 6.0))
+    width, height = 2 * panel_w + 1.3, 2 * panel_h + 2.0
+    fig = _mpl()((width, height))
+    fig.subplots_adjust(left=0.9 / width, right=1 - 0.25 / width, bottom=0.55 / height, top=1 - 1.15 / height,
+                        wspace=0.15, hspace=0.3 / panel_h * 1.6)
+    axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
+    for ax, k, i in zip(axes, range(len(idx)), idx):
+        ax.plot(tip[:, 0], tip[:, 1], color="0.55", lw=0.9, ls="--", label="tip path")
+        _draw_pose(ax, design, pts, k, bodies, colours)
+        ax.set_title(f"t = {t[i]:.2f} s: theta = " + ", ".join(f"{np.degrees(v):.1f}" for v in q_all[i]) + " deg")
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    for ax in axes[2:]:
+        ax.set_xlabel("x from the boom foot pin A [m]")
+    for ax in axes[::2]:
+        ax.set_ylabel("y [m]")
+    handles = [axes[0].plot([], [], color=c, lw=2.8, label=b)[0] for b, c in colours.items()]
+    handles.append(axes[0].plot([], [], color="C3", lw=5.5, label="cylinder barrel")[0])
+    handles.append(axes[0].plot([], [], color="0.15", lw=1.8, label="cylinder rod")[0])
+    handles.append(axes[0].plot([], [], color="0.55", lw=0.9, ls="--", label="tip path")[0])
+    fig.legend(handles=handles, loc="upper center", ncol=6, bbox_to_anchor=(0.5, 1 - 0.62 / height), frameon=False)
+    fig.suptitle(f"{design.title}\nthe arm, its pins and cylinders in four poses of digging case {data.dig_case} "
+                 f"({data.result.cycle_time_s:g} s cycle)", y=1 - 0.08 / height, va="top")
+    _save(fig, path)
+
+
+def _sim_grid(data, path, title, left, right=None):
+    """Per cylinder one row; ``left``/``right``: (column suffix, label, factor, unit) per panel column."""
+    cols = _sim_columns(data)
+    t = np.asarray(cols["time_s"])
+    ncols = 1 if right is None else 2
+    width, height = 7.5 if ncols == 1 else 9.0, 7.2
+    fig = _mpl()((width, height))
+    fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - 0.46 / height,
+                        hspace=0.12 * 3 / (height - 0.96), wspace=0.3)
+    axes = np.asarray(fig.subplots(3, ncols, sharex=True)).reshape(3, ncols)
+    for i, j in enumerate(JOINTS):
+        for k, spec in enumerate((left, right)[:ncols]):
+            ax = axes[i, k]
+            for suffix, label, factor, unit in spec:
+                name = f"{j}_{suffix}"
+                if name in cols:
+                    ax.plot(t, np.asarray(cols[name], float) * factor, lw=1.3, label=label)
+            ax.set_ylabel(f"{j} [{spec[0][3]}]")
+            if len(spec) > 1:
+                ax.legend(loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title)
+    _save(fig, path)
+
+
+def plot_sim_commands(data, path):
+    """Valve commands of the coupled simulation (thesis Fig 7.4)."""
+    cols = _sim_columns(data)
+    fig, ax = _figure(7.0, 4.0)
+    for j in JOINTS:
+        ax.plot(cols["time_s"], cols[f"{j}_spool_opening"], lw=1.4, label=j)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("valve opening fraction [-]")
+    ax.set_ylim(-1.1, 1.1)
+    ax.legend(loc="best")
+    ax.set_title(f"Valve commands, scenario {getattr(data.simulation, 'scenario_name', '')} (thesis Fig 7.4)")
+    _save(fig, path)
+
+
+def plot_sim_joints(data, path):
+    deg = 180 / math.pi
+    _sim_grid(data, path, "Simulated joint displacement and angular velocity (thesis Fig 7.5)",
+              [("angle_rad", "angle", deg, "deg")], [("rate_rad_s", "rate", deg, "deg/s")])
+
+
+def plot_sim_pistons(data, path):
+    _sim_grid(data, path, "Simulated piston displacement and velocity (thesis Fig 7.6)",
+              [("piston_position_m", "position", 1e3, "mm")], [("piston_velocity_m_s", "velocity", 1.0, "m/s")])
+
+
+def plot_sim_flows(data, path):
+    """Flows to the cylinders and the total supply flow (thesis Fig 7.7)."""
+    cols = _sim_columns(data)
+    fig, axes = _figure(7.5, 6.0, 2, sharex=True)
+    for j in JOINTS:
+        axes[0].plot(cols["time_s"], np.asarray(cols[f"{j}_flow_m3_s"]) * 6e4, lw=1.3, label=f"{j} (into the head side)")
+    axes[0].set_ylabel("flow to cylinder [L/min]")
+    axes[0].legend(loc="best")
+    axes[1].plot(cols["time_s"], np.asarray(cols["supply_flow_m3_s"]) * 6e4, lw=1.6, color="k", label="supply")
+    pump = data.design.pump.max_flow_m3_s * 6e4
+    axes[1].axhline(pump, color="C3", lw=1.0, ls="--", label=f"pump rating {pump:g} L/min")
+    axes[1].set_ylabel("total flow [L/min]")
+    axes[1].set_xlabel("time [s]")
+    axes[1].legend(loc="best")
+    fig.suptitle("Simulated flows (thesis Fig 7.7)")
+    _save(fig, path)
+
+
+def plot_sim_pressures(data, path):
+    _sim_grid(data, path, "Simulated head and rod side pressures (thesis Fig 7.8)",
+              [("head_pressure_Pa", "head side p_A", 1e-6, "MPa"), ("rod_pressure_Pa", "rod side p_B", 1e-6, "MPa")])
+
+
+#: (file name, caption, thesis figures, drawing function name); looked up by name at run time.
+PLOTS = (
+    ("fig3-09-soil-n-factors.png", "N-factors against slip angle", "3.9", "plot_soil"),
+    ("fig6-04-joint-angles.png", "Joint angle trajectories", "6.4", "plot_angles"),
+    ("fig6-05-joint-rates.png", "Joint angular velocities", "6.5", "plot_rates"),
+    ("fig6-06-joint-accelerations.png", "Joint angular accelerations", "6.6", "plot_accelerations"),
+    ("fig6-09-torques-free-REE.png", "Joint torques in free space, case REE", "6.9", "plot_torques_free_ree"),
+    ("fig6-10-torques-free-ERR.png", "Joint torques in free space, case ERR", "6.10", "plot_torques_free_err"),
+    ("fig6-11-torques-digging.png", "Joint torques digging", "6.11", "plot_torques_digging"),
+    ("fig6-12-power-free-initial.png", "Joint powers in free space, initial cycle time", "6.12", "plot_power_free_initial"),
+    ("fig6-13-power-digging-initial.png", "Joint powers digging, initial cycle time", "6.13", "plot_power_digging_initial"),
+    ("fig6-14-power-digging.png", "Joint powers digging, design cycle time", "6.14", "plot_power_digging_final"),
+    ("fig6-15-cylinder-forces-free.png", "Cylinder forces in free space", "6.15", "plot_forces_free"),
+    ("fig6-16-cylinder-forces-digging.png", "Cylinder forces digging", "6.16", "plot_forces_digging"),
+    ("fig6-17-cylinder-dp-design-bores.png", "Cylinder pressure drops, design bores", "6.17", "plot_dp_design_bores"),
+    ("fig6-18-valve-dp-design-bores.png", "Valve pressure drops, design bores", "6.18", "plot_valve_dp_design_bores"),
+    ("fig6-19-peak-pressure-vs-bore.png", "Peak pressure against bore", "6.19", "plot_bore_curves"),
+    ("fig6-20-cylinder-dp-sized-bores.png", "Cylinder pressure drops, catalogue bores", "6.20", "plot_dp_sized_bores"),
+    ("fig6-21-valve-dp-sized-bores.png", "Valve pressure drops, catalogue bores", "6.21", "plot_valve_dp_sized_bores"),
+    ("fig6-22-flows.png", "Flows to the cylinders and total pump flow", "6.22", "plot_flows"),
+    ("fig6-23-valve-free-design-ports.png", "Valve dp-Q demand against the characteristic, free space, design ports", "6.23", "plot_valve_free_design"),
+    ("fig6-24-valve-digging-design-ports.png", "Valve dp-Q demand against the characteristic, digging, design ports", "6.24", "plot_valve_digging_design"),
+    ("fig6-25-valve-free-sized-ports.png", "Valve dp-Q demand against the characteristic, free space, sized ports", "6.25", "plot_valve_free_sized"),
+    ("fig6-26-valve-digging-sized-ports.png", "Valve dp-Q demand against the characteristic, digging, sized ports", "6.26", "plot_valve_digging_sized"),
+    ("arm-poses.png", "The arm, its pins and cylinders in several poses", "3.1, 5.2-5.6", "plot_arm"),
+)
+SIMULATION_PLOTS = (
+    ("fig7-04-sim-valve-commands.png", "Simulation: valve commands", "7.4", "plot_sim_commands"),
+    ("fig7-05-sim-joints.png", "Simulation: joint displacements and angular velocities", "7.5", "plot_sim_joints"),
+    ("fig7-06-sim-pistons.png", "Simulation: piston displacements and velocities", "7.6", "plot_sim_pistons"),
+    ("fig7-07-sim-flows.png", "Simulation: flows to the cylinders and total flow", "7.7", "plot_sim_flows"),
+    ("fig7-08-sim-pressures.png", "Simulation: head and rod side pressures", "7.8", "plot_sim_pressures"),
+)
+
+
+def plot_list(data: ReportData):
+    return PLOTS + (SIMULATION_PLOTS if data.simulation is not None else ())
+
+
+def draw(name: str, data: ReportData, path: Path) -> None:
+    """Call a drawing function by name (so tests can replace one), with the report's style."""
+    import matplotlib
+
+    with matplotlib.rc_context(RC):
+        globals()[name](data, path)
+
+
