@@ -85,6 +85,8 @@ class Cylinder:
     rod_dead_volume_m3: float
     barrel_pin: Pin
     rod_pin: Pin
+    #: counterbalance (load-holding) valve setting [Pa] on the port that meters an overrunning load; 0: none
+    counterbalance_setting_pa: float = 0.0
 
     @property
     def closed_length_m(self) -> float:
@@ -180,6 +182,8 @@ class Soil:
     cut_depth_m: float
     swept_volume_m3: float
     edge_angle_rad: float
+    direction: str = "against-travel"
+    engagement_speed_m_s: float = 5.0e-3
 
 
 @dataclass(frozen=True)
@@ -200,6 +204,10 @@ class Sizing:
     buckling_safety_factor: float
     rod_elastic_modulus_pa: float
     power_basis: str
+    mechanical_power_convention: str = "positive"
+    port_model: str = "two-edge"
+    holding_speed_m_s: float = 1.0e-5
+    counterbalance_ratio: float = 1.3
 
 
 @dataclass(frozen=True)
@@ -226,6 +234,9 @@ class Design:
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
     #: joint ranges [rad], (3, 2) as nested tuples, computed once at load time (kinematics.joint_ranges)
     ranges_rad: tuple = field(default=(), repr=False, compare=False)
+    #: the design declares itself the thesis's machine (``design.thesis_reference``): only then is it
+    #: compared with the thesis's printed results
+    thesis_reference: bool = False
 
 
 # ----------------------------------------------------------------------------- schema
@@ -276,6 +287,8 @@ CYLINDER = {
     "radial_clearance_um": F(scale=1e-6, gt=0.0, le=1000.0, hint="a clearance in micrometres"),
     "head_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3 (a real chamber is never empty)"),
     "rod_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3"),
+    "counterbalance_setting_mpa": F(scale=1e6, ge=0.0, le=100.0, default=0.0,
+                                    hint="a pressure in MPa (0: no counterbalance valve on this cylinder)"),
     "barrel_pin": F(kind="pin"),
     "rod_pin": F(kind="pin"),
 }
@@ -290,11 +303,12 @@ SCHEMA: dict[str, Any] = {
         "name": F(kind="name", hint="a short name used for the report folder"),
         "title": F(kind="str", default=""),
         "assumptions": F(kind="strlist", default=()),
+        "thesis_reference": F(kind="bool", default=False),
     },
     "environment": {"gravity_m_s2": F(gt=0.0, default=9.81, hint="gravity in m/s2, e.g. 9.81")},
     "links": {j: LINK for j in JOINTS},
     "joints": {
-        "min_transmission_angle_deg": F(scale=DEG, gt=0.0, lt=90.0, default=30.0,
+        "min_transmission_angle_deg": F(scale=DEG, gt=0.0, lt=90.0, default=40.0,
                                         hint="an angle between 0 and 90 degrees"),
         **{j: JOINT_RANGE for j in JOINTS},
     },
@@ -340,6 +354,9 @@ SCHEMA: dict[str, Any] = {
         "cut_depth_mm": POS_MM,
         "swept_volume_m3": F(ge=0.0, default=0.0, hint="a volume in m3, 0 or more"),
         "edge_angle_deg": F(scale=DEG, ge=-180.0, le=180.0, default=0.0, hint="an angle in degrees"),
+        "direction": F(kind="str", choices=("against-travel", "bucket-fixed"), default="against-travel"),
+        "engagement_speed_mm_s": F(scale=MM, gt=0.0, le=1000.0, default=5.0,
+                                   hint="a tip speed in mm/s above which the full digging force acts, e.g. 5"),
     },
     "duty": {
         "cycle_time_s": F(ge=0.01, le=3600.0, hint="a time in seconds from 0.01 to 3600, e.g. 10"),
@@ -356,6 +373,12 @@ SCHEMA: dict[str, Any] = {
         "buckling_safety_factor": F(ge=1.0, default=3.5, hint="a factor of 1 or more"),
         "rod_elastic_modulus_gpa": F(scale=1e9, gt=0.0, default=210.0, hint="a modulus in GPa"),
         "power_basis": F(kind="str", choices=("hydraulic", "mechanical"), default="hydraulic"),
+        "mechanical_power_convention": F(kind="str", choices=("positive", "absolute"), default="positive"),
+        "port_model": F(kind="str", choices=("two-edge", "single-orifice"), default="two-edge"),
+        "holding_speed_mm_s": F(scale=MM, gt=0.0, le=100.0, default=0.01,
+                                hint="a piston speed in mm/s below which a cylinder counts as holding, e.g. 0.01"),
+        "counterbalance_ratio": F(ge=1.0, le=3.0, default=1.3,
+                                  hint="counterbalance setting over the peak load-induced pressure, e.g. 1.3"),
     },
 }
 BODIES = ("base", "boom", "arm", "bucket", "linkage")
@@ -452,6 +475,10 @@ def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
                 raise DesignError(key, f"expected a non-empty text, got {v!r}")
             if sub.choices and v not in sub.choices:
                 raise DesignError(key, f"must be one of {', '.join(sub.choices)}, got {v!r}")
+            out[k] = v
+        elif sub.kind == "bool":
+            if not isinstance(v, bool):
+                raise DesignError(key, f"expected true or false, got {v!r}")
             out[k] = v
         elif sub.kind == "name":
             if not isinstance(v, str) or not NAME_RE.fullmatch(v) or v in (".", ".."):
@@ -556,7 +583,8 @@ def _build(raw: dict, source: str, digest: str) -> Design:
             bracket_head_m=c["bracket_head_mm"], bracket_rod_m=c["bracket_rod_mm"],
             piston_rod_mass_kg=c["piston_rod_mass_kg"], radial_clearance_m=c["radial_clearance_um"],
             head_dead_volume_m3=c["head_dead_volume_cm3"], rod_dead_volume_m3=c["rod_dead_volume_cm3"],
-            barrel_pin=c["barrel_pin"], rod_pin=c["rod_pin"]))
+            barrel_pin=c["barrel_pin"], rod_pin=c["rod_pin"],
+            counterbalance_setting_pa=c["counterbalance_setting_mpa"]))
     linkage = None
     if p["linkage"] is not None:
         lk = p["linkage"]
@@ -609,14 +637,17 @@ def _build(raw: dict, source: str, digest: str) -> Design:
                   internal_friction_rad=so["internal_friction_deg"], cutting_angle_rad=so["cutting_angle_deg"],
                   cohesion_pa=so["cohesion_kpa"], bulk_density_kg_m3=so["bulk_density_kg_m3"],
                   bucket_width_m=so["bucket_width_mm"], cut_depth_m=so["cut_depth_mm"],
-                  swept_volume_m3=so["swept_volume_m3"], edge_angle_rad=so["edge_angle_deg"]),
+                  swept_volume_m3=so["swept_volume_m3"], edge_angle_rad=so["edge_angle_deg"],
+                  direction=so["direction"], engagement_speed_m_s=so["engagement_speed_mm_s"]),
         duty=Duty(cycle_time_s=du["cycle_time_s"], initial_cycle_time_s=initial, samples=du["samples"],
                   profile=du["profile"], digging_cases=du["digging_cases"]),
         sizing=Sizing(bore_catalogue=si["bore_catalogue"], port_catalogue=si["port_catalogue"],
                       pressure_area_rule=si["pressure_area_rule"], valve_flow_margin=si["valve_flow_margin"],
                       buckling_safety_factor=si["buckling_safety_factor"],
-                      rod_elastic_modulus_pa=si["rod_elastic_modulus_gpa"], power_basis=si["power_basis"]),
-        source=source, sha256=digest, raw=raw,
+                      rod_elastic_modulus_pa=si["rod_elastic_modulus_gpa"], power_basis=si["power_basis"],
+                      mechanical_power_convention=si["mechanical_power_convention"], port_model=si["port_model"],
+                      holding_speed_m_s=si["holding_speed_mm_s"], counterbalance_ratio=si["counterbalance_ratio"]),
+        source=source, sha256=digest, raw=raw, thesis_reference=p["design"]["thesis_reference"],
     )
     return _check_geometry(design)
 

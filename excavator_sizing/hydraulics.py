@@ -5,7 +5,7 @@ units, with gauge pressures (tank = 0 Pa gauge).  The equation numbers refer to
 Muvengei (2008), *Simulation of the Dynamic Behavior of an Excavator due to
 Interacting Mechanical and Hydraulic Dynamics*, Chapter 4 (and Eq 6.33).
 
-Physical fixes beyond the thesis (see ``shared/notes/thesis-notes.md``):
+Physical fixes beyond the thesis (see ``docs/thesis-errata.md``):
 
 * chamber volumes carry dead volumes (Eq 4.18 is singular at x = 0);
 * the orifice square root is regularised near zero pressure drop;
@@ -436,6 +436,69 @@ def four_way_valve_flows_m3_s(
         transition_pressure_pa,
     )
     return q_pa - q_at, q_bt - q_pb
+
+
+def orifice_area_for_flow_m2(flow_m3_s, pressure_drop_pa, discharge_coefficient, density_kg_m3):
+    """Orifice area [m^2] that passes |Q| at a pressure drop dp: the inverse of Eq 4.1 (turbulent law).
+
+    A = |Q| / (C_d sqrt(2 dp / rho)); infinite where dp <= 0 and Q != 0 (no orifice passes flow
+    without a drop), zero where Q = 0. Outside the regularisation band of
+    :func:`orifice_flow_m3_s` (dp >> dp_t) the two are exact inverses.
+    """
+    q = np.abs(np.asarray(flow_m3_s, dtype=float))
+    dp = np.asarray(pressure_drop_pa, dtype=float)
+    root = np.sqrt(2.0 * np.maximum(dp, 0.0) / density_kg_m3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        area = q / (discharge_coefficient * root)
+    return np.where(q == 0.0, 0.0, np.where(root > 0.0, area, np.inf))
+
+
+def two_edge_chamber_pressures_pa(force_n, velocity_m_s, supply_pressure_pa, piston_area_m2, annulus_area_m2,
+                                  tank_pressure_pa=0.0):
+    """Steady chamber pressures of a cylinder metered by a matched 4-way valve, both edges in series.
+
+    Eqs 4.8-4.9 with the same opening on the inlet and outlet edges (a zero-lap, matched spool):
+    extending (v > 0) the oil enters the head through P->A and leaves the rod side through B->T;
+    retracting, P->B and A->T. With the turbulent law (Eq 4.1) on both edges and the flows in the
+    ratio of the areas, phi = A_p / A_r:
+
+        extending:  p_s - p_A = phi^2 (p_B - p_T),  p_A A_p - p_B A_r = F
+                    p_B = ((p_s + phi^2 p_T) A_p - F) / (phi^2 A_p + A_r),  p_A = p_s - phi^2 (p_B - p_T)
+        retracting: p_s - p_B = (p_A - p_T) / phi^2,  p_A A_p - p_B A_r = F
+                    p_A = (F + (p_s + p_T / phi^2) A_r) / (A_p + A_r / phi^2),  p_B = p_s - (p_A - p_T) / phi^2
+
+    so the pressures do not depend on the opening (the opening sets the speed). F is the force the
+    cylinder exerts, positive pushing; friction and leakage are left out, as in the thesis's
+    sizing. A meter-in pressure below the vapour pressure means the load runs ahead of the oil
+    (overrunning beyond what the valve can meter): the inlet chamber cavitates.
+
+    Parameters
+    ----------
+    force_n : array_like
+        Cylinder force F [N], positive pushing.
+    velocity_m_s : array_like
+        Piston velocity [m/s], positive extending (0 is taken as extending).
+    supply_pressure_pa : float
+        Supply pressure p_s [Pa].
+    piston_area_m2, annulus_area_m2 : float
+        A_p and A_r = A_p - rod area [m^2].
+    tank_pressure_pa : float, optional
+        Tank pressure p_T [Pa], default 0 (gauge).
+
+    Returns
+    -------
+    head_pressure_pa, rod_pressure_pa : numpy.ndarray
+        p_A and p_B [Pa], gauge.
+    """
+    f = np.asarray(force_n, dtype=float)
+    extending = np.asarray(velocity_m_s, dtype=float) >= 0.0
+    ap, ar, ps, pt = float(piston_area_m2), float(annulus_area_m2), float(supply_pressure_pa), float(tank_pressure_pa)
+    phi2 = (ap / ar) ** 2
+    pb_ext = ((ps + phi2 * pt) * ap - f) / (phi2 * ap + ar)
+    pa_ext = ps - phi2 * (pb_ext - pt)
+    pa_ret = (f + (ps + pt / phi2) * ar) / (ap + ar / phi2)
+    pb_ret = ps - (pa_ret - pt) / phi2
+    return np.where(extending, pa_ext, pa_ret), np.where(extending, pb_ext, pb_ret)
 
 
 # ----------------------------------------------------------------------------

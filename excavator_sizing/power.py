@@ -3,7 +3,12 @@
 Two bases are kept side by side. The thesis compares the summed joint power with the engine
 rating (the *mechanical* basis). A pressure-compensated pump that delivers a flow Q at its
 supply pressure p_s draws p_s Q / eta from the engine whatever the load (the *hydraulic*
-basis): the difference is burnt across the valves (notes, item 11).
+basis): the difference is burnt across the valves (docs/thesis-errata.md).
+
+The mechanical basis has two conventions (``sizing.mechanical_power_convention``): ``absolute``,
+the thesis's Eq 6.22, adds |P| of every joint, so a braking joint counts as demand; ``positive``
+adds only the joints that deliver power (a braking joint's power is burnt in its valve: nothing
+is regenerated, and nothing is demanded from the engine for it).
 """
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 BASES = ("hydraulic", "mechanical")
+MECHANICAL_CONVENTIONS = ("positive", "absolute")
 
 
 def joint_powers_w(torque_nm, rate_rad_s):
@@ -26,9 +32,28 @@ def joint_powers_w(torque_nm, rate_rad_s):
     return np.asarray(torque_nm) * np.asarray(rate_rad_s)
 
 
-def total_joint_power_w(joint_power_w):
-    """Total power with no recovery, P = |P_bo| + |P_a| + |P_bu| [W], (N,) (Eq 6.22)."""
-    return np.abs(np.asarray(joint_power_w)).sum(axis=-1)
+def total_joint_power_w(joint_power_w, convention="absolute"):
+    """Total joint power [W], (N,).
+
+    ``"absolute"``: P = |P_bo| + |P_a| + |P_bu| (Eq 6.22, the thesis). ``"positive"``: only the
+    joints that deliver power, P = sum max(P_j, 0) (braking joints give nothing back and demand
+    nothing: no regeneration).
+    """
+    p = np.asarray(joint_power_w)
+    if convention == "absolute":
+        return np.abs(p).sum(axis=-1)
+    if convention == "positive":
+        return np.maximum(p, 0.0).sum(axis=-1)
+    raise ValueError(f"mechanical power convention must be one of {', '.join(MECHANICAL_CONVENTIONS)}; got {convention!r}")
+
+
+def engine_limited_flow_m3_s(rated_power_w, supply_pressure_pa, efficiency):
+    """Largest flow [m^3/s] the engine can drive at the supply pressure, Q = eta P / p_s.
+
+    A constant-pressure (pressure-compensated) supply draws p_s Q / eta whatever the load, so
+    this is the flow ceiling the engine sets, whatever the pump's own rating.
+    """
+    return efficiency * rated_power_w / supply_pressure_pa
 
 
 def pump_shaft_power_w(supply_pressure_pa, total_flow_m3_s, efficiency):

@@ -1,15 +1,21 @@
 """Hydraulic sizing from inverse dynamics (thesis Chapter 6, sections 6.5-6.8).
 
 The pipeline: the eight motion cases of Table 6.4 under two loads (free space and digging) ->
-joint torques -> cylinder forces F = tau / r (Eq 5.2) -> pressure drops over the area that is
-actually pressurised (Eqs 6.23-6.25: the full piston area when the cylinder pushes, the annulus
-when it pulls; the thesis's full-area rule is kept as ``area_rule="full"``) -> valve drops
-(Eqs 6.26-6.28) -> bores by root finding on the peak pressure (Eq 6.29) -> flows (Eqs 6.30-6.32)
--> valve ports under the full-open characteristic (Eq 6.33) -> pump flow and engine power on two
-bases -> the shortest cycle time within engine power.
+joint torques -> cylinder forces F = tau / r (Eq 5.2) -> each sample classed as driving
+(F v > 0), holding (|v| below ``sizing.holding_speed_mm_s``) or overrunning (F v < 0: the load
+runs ahead of the oil) -> pressure drops over the area that is actually pressurised (Eqs
+6.23-6.25: the full piston area when the cylinder pushes, the annulus when it pulls; the
+thesis's full-area rule is kept as ``area_rule="full"``) -> bores from the driving and holding
+loads (Eq 6.29, closed form); overrunning loads get the meter-out pressure of the matched
+two-edge valve and a load-holding (counterbalance) valve, not a bigger bore -> flows (Eqs
+6.30-6.32) -> valve ports from both metering edges in series (Eqs 4.8-4.9; the thesis's single
+orifice Eq 6.33 is kept as ``sizing.port_model = "single-orifice"``) -> pump flow and engine
+power on two bases -> the shortest cycle time within engine power.
 
 Forces do not depend on the bores (piston masses are not in the inverse dynamics, as in the
-thesis), so each case is integrated once and every optimisation works on stored arrays.
+thesis), so each case is integrated once and every optimisation works on stored arrays. The CI
+gate (``check_design``) lives in :mod:`excavator_sizing.check`, the thesis comparison in
+:mod:`excavator_sizing.thesis`; both are re-exported here.
 """
 
 from __future__ import annotations
@@ -25,15 +31,22 @@ from scipy.optimize import brentq
 from . import power as pw
 from .design import DATA_DIR, JOINTS, Design, DesignError
 from .dynamics import joint_torques
+from .dynamics import tip_jacobian
 from .kinematics import cylinder_jacobians, cylinder_lengths, joint_ranges
 from . import hydraulics as hy
-from .soil import design_tip_force, n_factor_curve, n_factors, soil_factors
+from .soil import design_tip_force, engagement_gate, n_factor_curve, reaction_direction, soil_factors
 from .trajectory import plan
 
 MOTION_CASES = ("EEE", "EER", "ERE", "REE", "ERR", "RER", "RRE", "RRR")
 LOADS = ("free", "digging")
 AREA_RULES = ("working", "full")
+PORT_MODELS = ("two-edge", "single-orifice")
 INCH_M = 0.0254
+#: load classes of a cylinder sample (codes in :func:`load_classes`)
+LOAD_CLASSES = ("driving", "holding", "overrunning")
+DRIVING, HOLDING, OVERRUNNING = 0, 1, 2
+#: two peaks within this relative difference are a tie (resolved by the order of :func:`sized_cases`)
+TIE_RTOL = 1e-9
 
 
 class SizingError(DesignError):
@@ -168,22 +181,84 @@ def peak_pressure_pa(force_n, bore_m, rod_m, area_rule="working"):
     return max(push / ap, pull / hy.annulus_area_m2(bore_m, rod_m) if pull > 0 else 0.0)
 
 
-def optimal_bore_m(force_n, rod_m, supply_pressure_pa, area_rule="working"):
-    """Bore [m] at which the peak required pressure equals the supply pressure (Eq 6.29), by brentq.
+def bore_for_forces_m(push_n, pull_n, rod_m, supply_pressure_pa, area_rule="working"):
+    """Smallest bore [m] whose working areas hold a peak push and a peak pull at p_s (Eq 6.29, closed form).
 
-    Returns NaN when every bore above the rod holds the load (no pulling force and a push the
-    rod-sized piston already carries): the bore is then set by the rod, not the load.
+    push <= p_s pi D^2 / 4 and pull <= p_s pi (D^2 - d^2) / 4 give
+    D = max(sqrt(4 push / (pi p_s)), sqrt(4 pull / (pi p_s) + d^2)); the full-area rule (thesis)
+    D = sqrt(4 max(push, pull) / (pi p_s)). Exact: the peak pressure is monotone in D, so this is
+    the root the thesis finds by iteration. Returns NaN when the rod alone already gives a bore
+    that holds the load (no pull, and a push the rod-sized piston carries).
     """
-    f = lambda d: peak_pressure_pa(force_n, d, rod_m, area_rule) - supply_pressure_pa  # noqa: E731
-    lo = rod_m * (1.0 + 1e-9) if area_rule == "working" else 1e-6
-    if f(lo) <= 0.0:
+    push, pull = max(float(push_n), 0.0), max(float(pull_n), 0.0)
+    if area_rule == "full":
+        d = math.sqrt(4.0 * max(push, pull) / (math.pi * supply_pressure_pa))
+        return d if d > 0.0 else float("nan")
+    d_push = math.sqrt(4.0 * push / (math.pi * supply_pressure_pa))
+    if pull <= 0.0 and d_push <= rod_m:
         return float("nan")
-    hi = max(2.0 * lo, 0.05)
-    while f(hi) > 0.0:
-        hi *= 2.0
-        if hi > 100.0:
-            raise SizingError("pump.supply_pressure_mpa", "no bore below 100 m holds the load; raise the supply pressure")
-    return brentq(f, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+    d_pull = math.sqrt(4.0 * pull / (math.pi * supply_pressure_pa) + rod_m ** 2) if pull > 0.0 else 0.0
+    return max(d_push, d_pull)
+
+
+def optimal_bore_m(force_n, rod_m, supply_pressure_pa, area_rule="working"):
+    """Bore [m] at which the peak required pressure of a force history equals p_s (Eq 6.29).
+
+    The peak push and pull of the history through :func:`bore_for_forces_m` (closed form, linear
+    in the samples). NaN when every bore above the rod holds the load.
+    """
+    f = np.asarray(force_n, float)
+    return bore_for_forces_m(np.max(np.maximum(f, 0.0), initial=0.0), np.max(np.maximum(-f, 0.0), initial=0.0),
+                             rod_m, supply_pressure_pa, area_rule)
+
+
+def load_classes(force_n, piston_velocity_m_s, holding_speed_m_s):
+    """Class of each cylinder sample by the sign of F v: 0 driving, 1 holding, 2 overrunning.
+
+    Driving: F v > 0, the oil drives the load. Overrunning: F v < 0, the load runs ahead of the
+    oil and the meter-out side must hold it (braking). Holding: the piston is slower than
+    ``holding_speed_m_s`` (or F v = 0): the valve is (nearly) shut and trapped oil holds F.
+    """
+    f, v = np.asarray(force_n, float), np.asarray(piston_velocity_m_s, float)
+    fv = f * v
+    cls = np.where(fv > 0.0, DRIVING, OVERRUNNING).astype(np.int8)
+    return np.where((np.abs(v) < holding_speed_m_s) | (fv == 0.0), np.int8(HOLDING), cls)
+
+
+def meter_pressures_pa(force_n, piston_velocity_m_s, load_class, supply_pressure_pa, bore_m, rod_m):
+    """Meter-in and meter-out chamber pressures [Pa] of each sample with the matched two-edge valve.
+
+    Moving samples: :func:`hydraulics.two_edge_chamber_pressures_pa` (Eqs 4.8-4.9 with both edges
+    in series); the meter-in chamber is the head when extending, the rod side when retracting.
+    Holding samples: the valve is shut, the chamber that carries the load holds |F| over its
+    area and the other is at tank pressure (meter-in = load chamber, meter-out = 0).
+    """
+    f = np.asarray(force_n, float)
+    v = np.asarray(piston_velocity_m_s, float)
+    ap, ar = hy.piston_area_m2(bore_m), hy.annulus_area_m2(bore_m, rod_m)
+    p_head, p_rod = hy.two_edge_chamber_pressures_pa(f, v, supply_pressure_pa, ap, ar)
+    ext = v >= 0.0
+    p_in, p_out = np.where(ext, p_head, p_rod), np.where(ext, p_rod, p_head)
+    hold = np.asarray(load_class) == HOLDING
+    p_load = np.abs(f) / np.where(f >= 0.0, ap, ar)
+    return np.where(hold, p_load, p_in), np.where(hold, 0.0, p_out)
+
+
+def load_induced_pressure_pa(force_n, piston_velocity_m_s, bore_m, rod_m):
+    """Pressure [Pa] the load alone induces in the chamber that meters it out, |F| / A_out.
+
+    A_out is the annulus when extending (the load pulls) and the piston area when retracting
+    (it pushes): the pressure a counterbalance valve on that port must hold (its setting is a
+    ratio, commonly 1.3, above the peak of this).
+    """
+    v = np.asarray(piston_velocity_m_s, float)
+    a_out = np.where(v >= 0.0, hy.annulus_area_m2(bore_m, rod_m), hy.piston_area_m2(bore_m))
+    return np.abs(np.asarray(force_n, float)) / a_out
+
+
+def cavitation_free(meter_in_pressure_pa, vapour_pressure_pa):
+    """True where the meter-in chamber stays above the vapour pressure (the valve meters the load)."""
+    return np.asarray(meter_in_pressure_pa) >= vapour_pressure_pa
 
 
 def euler_buckling_load_n(rod_m, length_m, elastic_modulus_pa, effective_length_factor=1.0):
@@ -195,15 +270,25 @@ def euler_buckling_load_n(rod_m, length_m, elastic_modulus_pa, effective_length_
 def valve_required_area_m2(flow_m3_s, valve_drop_pa, discharge_coefficient, density_kg_m3, margin=0.0):
     """Smallest full-open orifice area [m^2] that passes |Q| at drop dp_v with a margin (Eq 6.33).
 
-    |Q| <= (1 - margin) C_d A sqrt(2 dp_v / rho) at every sample; infinite where dp_v <= 0 and
-    the flow is not zero (no orifice can pass flow without a pressure drop).
+    |Q| <= (1 - margin) C_d A sqrt(2 dp_v / rho) at every sample (the inverse orifice law,
+    :func:`hydraulics.orifice_area_for_flow_m2`); infinite where dp_v <= 0 and the flow is not
+    zero (no orifice can pass flow without a pressure drop). With the two-edge port model the
+    drop is the one across the meter-in edge, p_s - p_in.
     """
-    q = np.abs(np.asarray(flow_m3_s))
-    dp = np.asarray(valve_drop_pa)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        need = q / ((1.0 - margin) * discharge_coefficient * np.sqrt(2.0 * np.maximum(dp, 0.0) / density_kg_m3))
-    need = np.where(q == 0.0, 0.0, need)
+    need = hy.orifice_area_for_flow_m2(flow_m3_s, valve_drop_pa, discharge_coefficient, density_kg_m3) / (1.0 - margin)
     return float(np.max(need, initial=0.0))
+
+
+def two_edge_port_factor(bore_m, rod_m):
+    """Area ratios (extending, retracting) [-] of the two-edge port over Eq 6.33's single orifice.
+
+    For a driving load at the same force, speed and supply pressure, from
+    :func:`hydraulics.two_edge_chamber_pressures_pa`: extending the meter-in drop is
+    phi^3 / (1 + phi^3) of Eq 6.33's p_s - F / A_p, retracting 1 / (1 + phi^3) of p_s - |F| / A_r
+    (phi = A_p / A_r), so the area grows by sqrt((1 + phi^3) / phi^3) and sqrt(1 + phi^3).
+    """
+    phi3 = (hy.piston_area_m2(bore_m) / hy.annulus_area_m2(bore_m, rod_m)) ** 3
+    return math.sqrt((1.0 + phi3) / phi3), math.sqrt(1.0 + phi3)
 
 
 def valve_characteristic_m3_s(valve_drop_pa, port_radius_m, discharge_coefficient, density_kg_m3):
@@ -240,22 +325,26 @@ class CaseMotion:
         return cylinder_forces_n(self.torque_nm, self.jacobian_m_per_rad)
 
 
-def _tip_force(design: Design, q, load: str, force_n: float | None = None):
+def _tip_force(design: Design, q, qd, load: str, force_n: float | None = None):
     if load == "free":
         return np.zeros((len(q), 2))
     if load != "digging":
         raise ValueError(f"load must be one of {', '.join(LOADS)}; got {load!r}")
-    return design_tip_force(design, q, force_n)
+    return design_tip_force(design, q, qd, force_n)
 
 
 def case_motion(design: Design, case: str, load: str, cycle_time_s: float | None = None,
                 n: int | None = None, profile: str | None = None, soil_force_n: float | None = None) -> CaseMotion:
-    """Trajectory, torques and cylinder kinematics of one motion case under one load."""
+    """Trajectory, torques and cylinder kinematics of one motion case under one load.
+
+    Digging: the resistive soil reaction of :func:`soil.design_tip_force` (zero at rest, opposing
+    the tip's motion), the same law the simulation uses.
+    """
     t_cycle = design.duty.cycle_time_s if cycle_time_s is None else float(cycle_time_s)
     start, end = case_endpoints(design, case)
     time, q, qd, qdd = plan(start, end, t_cycle, n=design.duty.samples if n is None else n,
                             profile=design.duty.profile if profile is None else profile)
-    tip = _tip_force(design, q, load, soil_force_n)
+    tip = _tip_force(design, q, qd, load, soil_force_n)
     tau = joint_torques(design, q, qd, qdd, tip)
     return CaseMotion(case.upper(), load, t_cycle, time, q, qd, qdd, tip, tau,
                       cylinder_lengths(design, q), cylinder_jacobians(design, q))
@@ -270,7 +359,13 @@ def design_rods(design: Design) -> np.ndarray:
 
 
 def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str | None = None) -> dict:
-    """The report's time-series columns for one case (issue 4 contract), SI units in the names."""
+    """The report's time-series columns for one case, SI units in the names.
+
+    ``bores_m`` default the design's own. Beside the issue-4 contract columns: the power on the
+    ``positive`` convention, each cylinder's load class (driving / holding / overrunning), its
+    meter-in and meter-out chamber pressures with the matched two-edge valve
+    (:func:`meter_pressures_pa`) and the drop across its meter-in edge.
+    """
     bores = design_bores(design) if bores_m is None else np.asarray(bores_m, float)
     rods = design_rods(design)
     rule = design.sizing.pressure_area_rule if area_rule is None else area_rule
@@ -282,6 +377,7 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
     vel = motion.piston_velocity_m_s
     flow = cylinder_flows_m3_s(vel, bores, rods, rule)
     total_flow = np.abs(flow).sum(axis=1)
+    cls = load_classes(force, vel, design.sizing.holding_speed_m_s)
     cols: dict[str, np.ndarray] = {"time_s": motion.time_s}
 
     def per_joint(fmt, arr):
@@ -295,7 +391,7 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
     cols["tip_force_y_N"] = motion.tip_force_n[:, 1]
     per_joint("{j}_torque_Nm", motion.torque_nm)
     per_joint("{j}_power_W", jp)
-    cols["total_power_W"] = pw.total_joint_power_w(jp)
+    cols["total_power_W"] = pw.total_joint_power_w(jp, "absolute")
     per_joint("{j}_cylinder_length_m", motion.length_m)
     per_joint("{j}_cylinder_jacobian_m_per_rad", motion.jacobian_m_per_rad)
     per_joint("{j}_piston_velocity_m_s", vel)
@@ -307,6 +403,17 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
     cols["total_flow_m3_s"] = total_flow
     cols["pump_power_W"] = pw.pump_shaft_power_w(ps, total_flow, design.pump.efficiency)
     per_joint("{j}_pressure_drop_full_area_Pa", dp_full)
+    cols["total_power_positive_W"] = pw.total_joint_power_w(jp, "positive")
+    p_in = np.empty_like(force)
+    p_out = np.empty_like(force)
+    for i in range(3):  # three cylinders, each vectorised over the samples
+        p_in[:, i], p_out[:, i] = meter_pressures_pa(force[:, i], vel[:, i], cls[:, i], ps, bores[i], rods[i])
+    for i, j in enumerate(JOINTS):
+        cols[f"{j}_load_class"] = np.asarray(LOAD_CLASSES, dtype=object)[cls[:, i]]
+    per_joint("{j}_meter_in_pressure_Pa", p_in)
+    per_joint("{j}_meter_out_pressure_Pa", p_out)
+    per_joint("{j}_meter_in_drop_Pa", ps - p_in)
+    per_joint("{j}_inlet_flow_m3_s", cylinder_flows_m3_s(vel, bores, rods, "working"))
     return cols
 
 
@@ -334,44 +441,66 @@ class PowerModel:
     """Peak power as an exact function of the cycle time for fixed bores.
 
     For a time-scaled profile q(t) = q0 + D s(t/T): qd = qd1 / T, qdd = qdd1 / T^2 and the
-    torques split exactly into tau(T) = tau_static + tau_dyn / T^2 (Eqs 6.16-6.18 are linear in
-    qdd and quadratic in qd). Flows scale as 1 / T.
+    torques split exactly into tau(T) = tau_static + tau_dyn / T^2 + g(s1 / T) tau_soil
+    (Eqs 6.16-6.18 are linear in qdd and the tip force and quadratic in qd): the soil reaction's
+    direction does not change with T, only its engagement gate g of the tip's speed into the soil,
+    s1 / T (:func:`soil.engagement_gate`). Flows scale as 1 / T.
     """
 
-    tau_static: np.ndarray  # (cases, N, 3)
-    tau_dyn: np.ndarray
+    tau_static: np.ndarray  # (cases, N, 3) gravity, no soil
+    tau_dyn: np.ndarray     # (cases, N, 3) inertial torques at T = 1 s
+    tau_soil: np.ndarray    # (cases, N, 3) the full soil reaction's torques (gate = 1)
+    soil_speed1: np.ndarray  # (cases, N) tip speed into the soil at T = 1 s [m/s]
     qd1: np.ndarray
     flow1: np.ndarray  # (cases, N) total pump flow at T = 1 s
     supply_pressure_pa: float
     efficiency: float
+    engagement_speed_m_s: float = 5.0e-3
+    convention: str = "positive"
+
+    def torques_nm(self, cycle_time_s: float) -> np.ndarray:
+        t = float(cycle_time_s)
+        gate = engagement_gate(self.soil_speed1 / t, self.engagement_speed_m_s)[..., None]
+        return self.tau_static + self.tau_dyn / t ** 2 + gate * self.tau_soil
 
     def peak_w(self, cycle_time_s: float, basis: str) -> float:
         t = float(cycle_time_s)
         if basis == "mechanical":
-            p = np.abs((self.tau_static + self.tau_dyn / t ** 2) * (self.qd1 / t)).sum(axis=2)
+            p = pw.total_joint_power_w(self.torques_nm(t) * (self.qd1 / t), self.convention)
         else:
             p = pw.pump_shaft_power_w(self.supply_pressure_pa, self.flow1 / t, self.efficiency)
-        return float(p.max())
+        return float(np.max(p))
 
 
-def power_model(design: Design, bores_m, area_rule: str) -> PowerModel:
+def power_model(design: Design, bores_m, area_rule: str, convention: str | None = None) -> PowerModel:
     """Build the :class:`PowerModel` of the sizing envelope at T = 1 s."""
     force = soil_factors(design)["force_N"]
     rods = design_rods(design)
-    st, dy, qd1, fl = [], [], [], []
+    s = design.soil
+    st, dy, so, sp, qd1, fl = [], [], [], [], [], []
     for load, case in sized_cases(design):
         start, end = case_endpoints(design, case)
         _, q, qd, qdd = plan(start, end, 1.0, n=design.duty.samples, profile=design.duty.profile)
-        tip = _tip_force(design, q, load, force)
-        tau_s = joint_torques(design, q, np.zeros_like(q), np.zeros_like(q), tip)
-        tau_1 = joint_torques(design, q, qd, qdd, tip)
+        zero = np.zeros_like(q)
+        tau_s = joint_torques(design, q, zero, zero)
+        tau_1 = joint_torques(design, q, qd, qdd)
+        if load == "digging":
+            jt = tip_jacobian(design, q)
+            unit, speed = reaction_direction(s.direction, s.soil_tool_friction_rad, s.edge_angle_rad, q.sum(axis=1),
+                                             np.einsum("nij,nj->ni", jt, qd))
+            tau_soil = -np.einsum("nij,ni->nj", jt, force * unit)  # the tip force enters as -J^T F (Eqs 6.16-6.18)
+        else:
+            tau_soil, speed = np.zeros_like(q), np.zeros(len(q))
         vel = cylinder_jacobians(design, q) * qd
         st.append(tau_s)
         dy.append(tau_1 - tau_s)
+        so.append(tau_soil)
+        sp.append(speed)
         qd1.append(qd)
         fl.append(np.abs(cylinder_flows_m3_s(vel, bores_m, rods, area_rule)).sum(axis=1))
-    return PowerModel(np.array(st), np.array(dy), np.array(qd1), np.array(fl),
-                      design.pump.supply_pressure_pa, design.pump.efficiency)
+    return PowerModel(np.array(st), np.array(dy), np.array(so), np.array(sp), np.array(qd1), np.array(fl),
+                      design.pump.supply_pressure_pa, design.pump.efficiency, s.engagement_speed_m_s,
+                      design.sizing.mechanical_power_convention if convention is None else convention)
 
 
 def minimum_cycle_time_s(model: PowerModel, rated_power_w: float, basis: str, bounds=(0.05, 3600.0)) -> float:
@@ -412,21 +541,38 @@ def _flag(kind, message, cylinder="", case="", load="", time_s=None):
             "time_s": None if time_s is None else float(time_s), "message": message}
 
 
-def _peaks(design: Design, motions: dict, bores_m, area_rule: str):
+def argmax_first(values, rtol=TIE_RTOL) -> int:
+    """Index of the largest value; values within ``rtol`` (relative) of it are a tie, won by the first.
+
+    So rounding noise (the ERR/REE mirror, equal peaks of symmetric cases) never picks the case:
+    the order of the list (Table 6.4 order, free space before digging) decides.
+    """
+    v = np.asarray(values, float)
+    top = float(np.max(v))
+    return int(np.flatnonzero(v >= top - rtol * abs(top))[0])
+
+
+def _peaks(design: Design, motions: dict, bores_m, area_rule: str, bores_label: str):
     rows, series = [], {}
+    envelope = set(sized_cases(design))
+    conv = design.sizing.mechanical_power_convention
     for (load, case), m in motions.items():
         cols = timeseries(design, m, bores_m, area_rule)
         series[(load, case)] = cols
-        row = {"case": case, "load": load, "sized": (load, case) in set(sized_cases(design))}
+        row = {"case": case, "load": load, "bores": bores_label, "sized": (load, case) in envelope}
         for j in JOINTS:
             row[f"{j}_peak_torque_Nm"] = float(np.max(np.abs(cols[f"{j}_torque_Nm"])))
         for j in JOINTS:
             row[f"{j}_peak_force_N"] = float(np.max(np.abs(cols[f"{j}_cylinder_force_N"])))
         for j in JOINTS:
             row[f"{j}_peak_pressure_Pa"] = float(np.max(np.abs(cols[f"{j}_pressure_drop_Pa"])))
+        for j in JOINTS:
+            row[f"{j}_overrunning_fraction"] = float(np.mean(cols[f"{j}_load_class"] == "overrunning"))
         row["peak_total_power_W"] = float(np.max(cols["total_power_W"]))
+        row["peak_total_power_positive_W"] = float(np.max(cols["total_power_positive_W"]))
         row["peak_total_flow_m3_s"] = float(np.max(cols["total_flow_m3_s"]))
         row["peak_pump_power_W"] = float(np.max(cols["pump_power_W"]))
+        row["mechanical_power_convention"] = conv
         rows.append(row)
     return rows, series
 
@@ -471,29 +617,62 @@ class SizingResult:
 
 
 def _critical(rows, key):
-    best = max(rows, key=lambda r: r[key])
+    best = rows[argmax_first([r[key] for r in rows])]
     return best["case"], best["load"]
 
 
-def _sweep_rows(design: Design, motions: dict, bores_m, area_rule: str):
-    rows, series = _peaks(design, motions, bores_m, area_rule)
+def _power_column(design: Design, basis: str) -> str:
+    """Sweep column of the peak power on a basis (the mechanical one in the design's convention)."""
+    if basis == "hydraulic":
+        return "peak_pump_power_W"
+    return "peak_total_power_W" if design.sizing.mechanical_power_convention == "absolute" else "peak_total_power_positive_W"
+
+
+def _sweep_rows(design: Design, motions: dict, bores_m, area_rule: str, bores_label: str, basis: str | None = None):
+    rows, series = _peaks(design, motions, bores_m, area_rule, bores_label)
+    key = _power_column(design, design.sizing.power_basis if basis is None else basis)
     for load in LOADS:
         of_load = [r for r in rows if r["load"] == load]
-        case, _ = _critical(of_load, "peak_total_power_W")
+        case, _ = _critical(of_load, key)
         for r in of_load:
             r["critical"] = r["case"] == case
     return rows, series
 
 
-def sweep(design: Design, cycle_time_s: float | None = None, bores_m=None, area_rule: str | None = None) -> list:
+def sweep(design: Design, cycle_time_s: float | None = None, bores_m=None, area_rule: str | None = None,
+          bores: str = "design") -> list:
     """The eight motion cases of Table 6.4 under both loads: one row of peaks per case and load.
 
-    Peak |torque| per joint, peak cylinder forces and pressures (with ``bores_m``, default the
-    design's own), peak total joint power (Eq 6.22), flow and pump power; ``critical`` marks the
-    case with the highest peak joint power for its load. Needs no sizing.
+    Peak |torque| per joint, peak cylinder forces and pressures, peak total joint power (Eq 6.22
+    and the positive convention), flow and pump power; ``critical`` marks, per load, the case with
+    the highest peak power on the design's gated basis (ties: the first in Table 6.4 order).
+    ``bores``: ``"design"`` (the file's own, default) or ``"sized"`` (the catalogue bores
+    :func:`size_design` proposes); ``bores_m`` gives explicit bores [m] (labelled ``"given"``).
+    Every row names its bores in a ``bores`` column.
     """
     rule = design.sizing.pressure_area_rule if area_rule is None else area_rule
-    return _sweep_rows(design, _motions(design, cycle_time_s), bores_m, rule)[0]
+    if bores_m is not None:
+        label, values = "given", np.asarray(bores_m, float)
+    elif bores == "design":
+        label, values = "design", design_bores(design)
+    elif bores == "sized":
+        label, values = "sized", np.array([c["catalogue_bore_mm"] * 1e-3 for c in size_design(design, cycle_time_s).cylinders])
+    else:
+        raise ValueError(f"bores must be 'design' or 'sized', got {bores!r}")
+    return _sweep_rows(design, _motions(design, cycle_time_s), values, rule, label)[0]
+
+
+def stroke_utilisation(design: Design) -> np.ndarray:
+    """Stroke each cylinder can use over its joint range, as a fraction of its nominal stroke [-], (3,).
+
+    |L(range max) - L(range min)| / stroke (each cylinder's length depends on its own joint only and
+    is monotone over the range, which never crosses a dead point). Below 1 the linkage (transmission
+    angle floor, four-bar band) wastes stroke: a shorter cylinder or a new pin layout would do.
+    """
+    r = joint_ranges(design)
+    ends = cylinder_lengths(design, r.T)  # row 0: every joint at its minimum, row 1: at its maximum
+    strokes = np.array([c.stroke_m for c in design.cylinders])
+    return np.abs(ends[1] - ends[0]) / strokes
 
 
 def size_design(design: Design, cycle_time_s: float | None = None, area_rule: str | None = None,
@@ -526,16 +705,30 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
     flags = []
     motions = _motions(design, t_cycle)
     envelope = sized_cases(design)
+    holding = design.sizing.holding_speed_m_s
+    utilisation = stroke_utilisation(design)
+    p_held = held_pressure_limit_pa(design)
 
-    # ---- bores (Eq 6.29) on the envelope's force histories
+    # ---- bores (Eq 6.29, closed form) on the envelope's driving and holding loads
     bores_cat = catalogue("bores.csv", design.sizing.bore_catalogue)
     cyl_rows, bore_curves, cat_bores = [], {}, []
     for i, j in enumerate(JOINTS):
         cyl = getattr(design.cylinders, j)
-        forces = {k: motions[k].force_n[:, i] for k in envelope}
-        allf = np.concatenate(list(forces.values()))
-        d_opt = optimal_bore_m(allf, cyl.rod_m, ps, rule)
-        d_full = optimal_bore_m(allf, cyl.rod_m, ps, "full")
+        per_key = {}
+        for k in envelope:
+            f, v = motions[k].force_n[:, i], motions[k].piston_velocity_m_s[:, i]
+            cls = load_classes(f, v, holding)
+            per_key[k] = (f, np.where(cls == DRIVING, f, 0.0), np.where(cls != DRIVING, f, 0.0))
+        f_all = np.concatenate([a for a, _, _ in per_key.values()])
+        f_dr = np.concatenate([d for _, d, _ in per_key.values()])
+        f_held = np.concatenate([h for _, _, h in per_key.values()])
+        push, pull = float(np.max(np.maximum(f_dr, 0.0))), float(np.max(np.maximum(-f_dr, 0.0)))
+        push_h, pull_h = float(np.max(np.maximum(f_held, 0.0))), float(np.max(np.maximum(-f_held, 0.0)))
+        d_drive = bore_for_forces_m(push, pull, cyl.rod_m, ps, rule)
+        d_hold = bore_for_forces_m(push_h, pull_h, cyl.rod_m, p_held, rule)
+        d_opt = float(np.fmax(d_drive, d_hold))  # NaN only when both are rod-limited
+        d_full = float(np.fmax(bore_for_forces_m(push, pull, cyl.rod_m, ps, "full"),
+                               bore_for_forces_m(push_h, pull_h, cyl.rod_m, p_held, "full")))
         if math.isnan(d_opt):
             flags.append(_flag("rod-limited", f"the {j} bore is set by its rod, not by the load", j))
             d_need = cyl.rod_m
@@ -548,42 +741,56 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
                               f"{design.sizing.bore_catalogue} catalogue bore ({bores_cat[-1]*1e3:.1f} mm); "
                               "raise the supply pressure or choose another sizing.bore_catalogue")
         cat_bores.append(d_cat)
-        k_crit = max(forces, key=lambda k: peak_pressure_pa(forces[k], d_need, cyl.rod_m, rule))
-        push = float(np.max(np.maximum(allf, 0.0), initial=0.0))
-        pull = float(np.max(np.maximum(-allf, 0.0), initial=0.0))
+        keys = list(per_key)
+        k_crit = keys[argmax_first([max(peak_pressure_pa(per_key[k][1], d_need, cyl.rod_m, rule) / ps,
+                                        peak_pressure_pa(per_key[k][2], d_need, cyl.rod_m, rule) / p_held) for k in keys])]
+        sized_by = "driving" if math.isnan(d_hold) or (not math.isnan(d_drive) and d_drive >= d_hold) else "holding"
+        push_all = float(np.max(np.maximum(f_all, 0.0)))  # any compression loads the rod, braking included
         p_cr = euler_buckling_load_n(cyl.rod_m, cyl.extended_length_m, design.sizing.rod_elastic_modulus_pa)
-        buckling = p_cr / push if push > 0 else float("inf")
+        buckling = p_cr / push_all if push_all > 0 else float("inf")
         if buckling < design.sizing.buckling_safety_factor:
             flags.append(_flag("buckling", f"the {j} rod's Euler buckling factor is {buckling:.2f}, below the "
                                f"safety factor {design.sizing.buckling_safety_factor:g}; use a thicker rod", j))
+        if utilisation[i] < 0.9:
+            flags.append(_flag("stroke-utilisation", f"the {j} linkage uses {utilisation[i]*cyl.stroke_m*1e3:.0f} of the "
+                               f"cylinder's {cyl.stroke_m*1e3:.0f} mm stroke ({utilisation[i]*100:.0f} %, below 90 %): "
+                               "a shorter cylinder or another pin layout would use it", j))
         grid = np.linspace(max(0.5 * d_need, cyl.rod_m * 1.02), 1.6 * d_need, 200)
+        ap, ar = hy.piston_area_m2(grid), hy.annulus_area_m2(grid, cyl.rod_m)
         bore_curves[j] = {"bore_m": grid,
-                          "peak_pressure_pa": np.array([peak_pressure_pa(allf, d, cyl.rod_m, rule) for d in grid]),
-                          "peak_pressure_full_area_pa": np.array([peak_pressure_pa(allf, d, cyl.rod_m, "full") for d in grid])}
+                          "peak_pressure_pa": np.maximum(push / ap, pull / ar if rule == "working" else pull / ap),
+                          "peak_pressure_full_area_pa": np.maximum(push, pull) / ap,
+                          "peak_held_pressure_pa": np.maximum(push_h / ap, pull_h / ar if rule == "working" else pull_h / ap),
+                          "held_pressure_limit_pa": p_held}
         cyl_rows.append({
-            "cylinder": j, "rod_mm": cyl.rod_m * 1e3, "design_bore_mm": cyl.bore_m * 1e3,
+            "cylinder": j, "bores": "sized", "rod_mm": cyl.rod_m * 1e3, "design_bore_mm": cyl.bore_m * 1e3,
             "peak_push_force_N": push, "peak_pull_force_N": pull, "peak_force_N": max(push, pull),
-            "critical_case": k_crit[1], "critical_load": k_crit[0],
+            "peak_held_push_force_N": push_h, "peak_held_pull_force_N": pull_h,
+            "critical_case": k_crit[1], "critical_load": k_crit[0], "sized_by": sized_by,
             "optimal_bore_mm": d_opt * 1e3, "optimal_bore_full_area_mm": d_full * 1e3,
+            "optimal_bore_driving_mm": d_drive * 1e3, "optimal_bore_holding_mm": d_hold * 1e3,
             "catalogue_bore_mm": d_cat * 1e3, "catalogue_bore_in": inches("bores.csv", design.sizing.bore_catalogue, d_cat),
             "bore_catalogue": design.sizing.bore_catalogue,
-            "peak_pressure_at_catalogue_bore_Pa": peak_pressure_pa(allf, d_cat, cyl.rod_m, rule),
-            "buckling_load_N": p_cr, "buckling_factor": buckling,
+            "peak_pressure_at_catalogue_bore_Pa": peak_pressure_pa(f_dr, d_cat, cyl.rod_m, rule),
+            "peak_held_pressure_at_catalogue_bore_Pa": peak_pressure_pa(f_held, d_cat, cyl.rod_m, rule),
+            "peak_compression_force_N": push_all, "buckling_load_N": p_cr, "buckling_factor": buckling,
+            "stroke_utilisation": float(utilisation[i]), "usable_stroke_mm": float(utilisation[i] * cyl.stroke_m * 1e3),
         })
     cat_bores = np.array(cat_bores)
 
     # ---- all cases with the catalogue bores: sweep rows, flows, valve drops
-    sweep, series = _sweep_rows(design, motions, cat_bores, rule)
+    sweep, series = _sweep_rows(design, motions, cat_bores, rule, "sized", gate)
     in_env = [r for r in sweep if r["sized"]]
 
-    # ---- valve ports (Eq 6.33 with Eqs 6.26-6.28, 6.30-6.32)
+    # ---- valve ports (two metering edges, Eqs 4.8-4.9; or Eq 6.33) and load holding
     cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
     ports_cat = catalogue("ports.csv", design.sizing.port_catalogue)
     valve_curves = {}
     for i, j in enumerate(JOINTS):
-        q = np.concatenate([series[k][f"{j}_flow_m3_s"] for k in envelope])
-        dpv = np.concatenate([series[k][f"{j}_valve_drop_Pa"] for k in envelope])
-        area = valve_required_area_m2(q, dpv, cd, rho, margin)
+        cat = lambda col: np.concatenate([series[k][f"{j}_{col}"] for k in envelope])  # noqa: E731
+        demand = port_demand(cat, ps, design.fluid.vapour_pressure_pa)
+        areas = {m: valve_required_area_m2(q, dp, cd, rho, margin) for m, (q, dp) in demand.items()}
+        area = areas[design.sizing.port_model]
         if not math.isfinite(area):
             raise SizingError("pump.supply_pressure_mpa", f"the {j} valve has no pressure left to pass its flow; raise the supply pressure")
         r_opt = math.sqrt(area / math.pi)
@@ -591,57 +798,80 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
         if d_port is None:
             raise SizingError("sizing.port_catalogue", f"the {j} valve needs a {2*r_opt*1e3:.2f} mm port, larger than any "
                               f"{design.sizing.port_catalogue} catalogue port; choose another catalogue")
-        q_ret = np.concatenate([series[k][f"{j}_return_flow_m3_s"] for k in envelope])
-        cyl_rows[i].update({"optimal_port_radius_mm": r_opt * 1e3, "catalogue_port_diameter_mm": d_port * 1e3,
+        q = cat("flow_m3_s")
+        q_ret = cat("return_flow_m3_s")
+        holding_row = load_holding(cat, cat_bores[i], getattr(design.cylinders, j).rod_m, design.fluid.vapour_pressure_pa,
+                                   design.sizing.counterbalance_ratio)
+        cyl_rows[i].update({"port_model": design.sizing.port_model,
+                            "optimal_port_radius_mm": r_opt * 1e3,
+                            "optimal_port_radius_two_edge_mm": math.sqrt(areas["two-edge"] / math.pi) * 1e3,
+                            "optimal_port_radius_single_orifice_mm": math.sqrt(areas["single-orifice"] / math.pi) * 1e3,
+                            "catalogue_port_diameter_mm": d_port * 1e3,
                             "catalogue_port_diameter_in": inches("ports.csv", design.sizing.port_catalogue, d_port),
                             "peak_flow_m3_s": float(np.max(np.abs(q))),
-                            "peak_valve_path_flow_m3_s": float(max(np.max(np.abs(q)), np.max(q_ret)))})
+                            "peak_valve_path_flow_m3_s": float(max(np.max(np.abs(q)), np.max(q_ret))),
+                            **holding_row})
+        if holding_row["peak_overrunning_force_N"] > 0.0:
+            flags.append(_flag("load-holding", holding_message(j, holding_row), j))
+        q_use, dp_use = demand[design.sizing.port_model]
         dp_axis = np.linspace(0.0, ps, 200)
-        valve_curves[j] = {"flow_m3_s": np.abs(q), "valve_drop_pa": dpv, "characteristic_drop_pa": dp_axis,
+        valve_curves[j] = {"flow_m3_s": np.abs(q_use), "valve_drop_pa": dp_use, "port_model": design.sizing.port_model,
+                           "characteristic_drop_pa": dp_axis,
                            "characteristic_optimal_m3_s": valve_characteristic_m3_s(dp_axis, r_opt, cd, rho),
                            "characteristic_catalogue_m3_s": valve_characteristic_m3_s(dp_axis, d_port / 2, cd, rho),
                            "characteristic_design_m3_s": valve_characteristic_m3_s(dp_axis, design.valves.port_radius_m, cd, rho)}
-        neg = [(k, series[k]["time_s"][np.argmax(series[k][f"{j}_valve_drop_Pa"] < 0)]) for k in envelope
-               if np.any(series[k][f"{j}_valve_drop_Pa"] < 0)]
-        for (load, case), t in neg:
-            flags.append(_flag("undersized", f"the {j} cylinder needs more than the supply pressure", j, case, load, t))
+        for k in envelope:
+            s_k = series[k]
+            neg = (s_k[f"{j}_valve_drop_Pa"] < 0) & (s_k[f"{j}_load_class"] != "overrunning")
+            if np.any(neg):
+                flags.append(_flag("undersized", f"the {j} cylinder needs more than the supply pressure", j, k[1], k[0],
+                                   s_k["time_s"][np.argmax(neg)]))
 
-    # ---- pump and valve flows
-    peak_flow = max(r["peak_total_flow_m3_s"] for r in in_env)
-    flow_case = max(in_env, key=lambda r: r["peak_total_flow_m3_s"])
-    pump = {"peak_flow_m3_s": peak_flow, "pump_max_flow_m3_s": design.pump.max_flow_m3_s,
+    # ---- pump and valve flows, and the flow the engine can drive
+    flows = [r["peak_total_flow_m3_s"] for r in in_env]
+    flow_case = in_env[argmax_first(flows)]
+    peak_flow = flow_case["peak_total_flow_m3_s"]
+    engine_flow = pw.engine_limited_flow_m3_s(design.engine.rated_power_w, ps, design.pump.efficiency)
+    pump = {"bores": "sized", "peak_flow_m3_s": peak_flow, "pump_max_flow_m3_s": design.pump.max_flow_m3_s,
             "pump_flow_margin": 1.0 - peak_flow / design.pump.max_flow_m3_s,
+            "engine_limited_flow_m3_s": engine_flow, "engine_flow_margin": 1.0 - peak_flow / engine_flow,
             "valve_max_flow_m3_s": design.valves.max_flow_m3_s,
             "peak_valve_flow_m3_s": max(c["peak_valve_path_flow_m3_s"] for c in cyl_rows),
             "critical_case": flow_case["case"], "critical_load": flow_case["load"]}
     if peak_flow > design.pump.max_flow_m3_s:
-        flags.append(_flag("pump-flow", f"peak flow {peak_flow*6e4:.1f} L/min exceeds the pump's {design.pump.max_flow_m3_s*6e4:.1f} L/min",
+        flags.append(_flag("pump-flow", f"peak flow {peak_flow*6e4:.1f} L/min (sized bores) exceeds the pump's "
+                           f"{design.pump.max_flow_m3_s*6e4:.1f} L/min", case=flow_case["case"], load=flow_case["load"]))
+    if peak_flow > engine_flow:
+        flags.append(_flag("engine-flow", f"peak flow {peak_flow*6e4:.1f} L/min (sized bores) exceeds the "
+                           f"{engine_flow*6e4:.1f} L/min the engine can drive at {ps/1e6:.1f} MPa (eta P / p_s)",
                            case=flow_case["case"], load=flow_case["load"]))
     for c in cyl_rows:
         if c["peak_valve_path_flow_m3_s"] > design.valves.max_flow_m3_s:
             flags.append(_flag("valve-flow", f"the {c['cylinder']} valve passes {c['peak_valve_path_flow_m3_s']*6e4:.1f} L/min "
-                               "(supply or return path), above its rating", c["cylinder"]))
+                               "(supply or return path, sized bores), above its rating", c["cylinder"]))
 
     # ---- power on both bases, minimum cycle time
     model = power_model(design, cat_bores, rule)
     model_given = power_model(design, design_bores(design), rule)
     rated = design.engine.rated_power_w
     t_init = design.duty.initial_cycle_time_s
+    conv = design.sizing.mechanical_power_convention
     power_rows = []
     for basis_name in pw.BASES:
         peak = model.peak_w(t_cycle, basis_name)
         t_min = minimum_cycle_time_s(model, rated, basis_name)
-        row = {"basis": basis_name, "gated": basis_name == gate, "cycle_time_s": t_cycle,
+        row = {"basis": basis_name, "convention": conv if basis_name == "mechanical" else "p_s Q / eta",
+               "bores": "sized", "gated": basis_name == gate, "cycle_time_s": t_cycle,
                "peak_power_W": peak, "initial_cycle_time_s": t_init, "peak_power_initial_W": model.peak_w(t_init, basis_name),
                "engine_rated_W": rated, "margin": pw.engine_margin(peak, rated), "minimum_cycle_time_s": t_min,
                "peak_power_design_bores_W": model_given.peak_w(t_cycle, basis_name),
                "minimum_cycle_time_design_bores_s": minimum_cycle_time_s(model_given, rated, basis_name),
                "within_rating": peak <= rated}
         power_rows.append(row)
-        if peak > rated:
+        if peak > rated and basis_name == gate:
             within = (f"the shortest cycle within the rating is {t_min:.2f} s" if math.isfinite(t_min)
                       else "no cycle up to an hour is within the rating")
-            flags.append(_flag("engine-power", f"peak {basis_name} power {peak/1e3:.2f} kW with the catalogue bores exceeds "
+            flags.append(_flag("engine-power", f"peak {basis_name} power {peak/1e3:.2f} kW with the sized bores exceeds "
                                f"the engine's {rated/1e3:.2f} kW at a {t_cycle:g} s cycle; {within}"))
 
     # ---- soil
@@ -656,183 +886,73 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
     return result
 
 
-# ----------------------------------------------------------------------------- the CI gate
+def held_pressure_limit_pa(design: Design) -> float:
+    """Pressure [Pa] a held load may induce: the port relief over the counterbalance ratio.
 
-
-@dataclass
-class CheckResult:
-    """Verdict of :func:`check_design`: one row per limit."""
-
-    design_name: str
-    basis: str
-    cycle_time_s: float
-    limits: list
-
-    @property
-    def passed(self) -> bool:
-        return all(row["passed"] for row in self.limits)
-
-    @property
-    def failed(self) -> list:
-        return [row for row in self.limits if not row["passed"]]
-
-    def to_dict(self) -> dict:
-        """JSON-able (strict: NaN and infinity become None)."""
-        return json_safe({"design": self.design_name, "basis": self.basis, "cycle_time_s": self.cycle_time_s,
-                          "passed": self.passed, "limits": self.limits})
-
-
-def _limit(limit_id, name, value, limit, unit, higher_is_worse=True, scale=1.0):
-    if not math.isfinite(value):
-        return {"id": limit_id, "name": name, "value": None, "limit": float(limit) * scale, "unit": unit, "margin": None,
-                "passed": False, "message": f"{name}: no pressure is left across the valve to pass the flow "
-                                            "(the cylinder needs more than the supply pressure)"}
-    margin = (limit - value) / limit if higher_is_worse else (value - limit) / limit
-    passed = value <= limit if higher_is_worse else value >= limit
-    word = "<=" if higher_is_worse else ">="
-    msg = (f"{name}: {value*scale:.4g} {unit} {'within' if passed else 'exceeds'} the limit {limit*scale:.4g} {unit} "
-           f"(margin {margin*100:+.1f} %)") if higher_is_worse else (
-           f"{name}: {value*scale:.4g} {unit} {'meets' if passed else 'falls short of'} the required {word} {limit*scale:.4g} {unit} "
-           f"(margin {margin*100:+.1f} %)")
-    return {"id": limit_id, "name": name, "value": float(value) * scale, "limit": float(limit) * scale, "unit": unit,
-            "margin": float(margin), "passed": bool(passed), "message": msg}
-
-
-def check_design(design: Design, basis: str | None = None, cycle_time_s: float | None = None) -> CheckResult:
-    """Check the design AS GIVEN (its bores, ports, pump, engine, cycle time) against its limits.
-
-    Limits: engine power on the chosen basis; pump flow; each valve's rated flow; each cylinder's
-    peak pressure against the supply pressure (Eq 6.29; valve drop never negative, Eqs 6.26-6.28);
-    each valve's full-open characteristic with the design's port (Eq 6.33) and margin; each rod's
-    Euler buckling factor. The envelope is :func:`sized_cases`.
+    Holding loads (valve shut) and overrunning ones (metered out, or held by a counterbalance
+    valve) are carried by trapped oil, not by the pump: the limit is the port relief
+    (``valves.max_pressure_mpa``), with room for a counterbalance setting ``ratio`` times the
+    load-induced pressure.
     """
-    gate = design.sizing.power_basis if basis is None else basis
-    if gate not in pw.BASES:
-        raise DesignError("sizing.power_basis", f"must be one of {', '.join(pw.BASES)}, got {gate!r}")
-    t_cycle = design.duty.cycle_time_s if cycle_time_s is None else float(cycle_time_s)
-    rule = design.sizing.pressure_area_rule
-    bores = design_bores(design)
-    force = soil_factors(design)["force_N"]
-    ps = design.pump.supply_pressure_pa
-    series = [timeseries(design, case_motion(design, case, load, t_cycle, soil_force_n=force), bores, rule)
-              for load, case in sized_cases(design)]
-    peak_of = lambda col: max(float(np.max(np.abs(s[col]))) for s in series)  # noqa: E731
-    limits = []
-    peak_power = peak_of("pump_power_W" if gate == "hydraulic" else "total_power_W")
-    limits.append(_limit("engine_power", f"engine power ({gate} basis)", peak_power, design.engine.rated_power_w, "kW", scale=1e-3))
-    limits.append(_limit("pump_flow", "pump flow", peak_of("total_flow_m3_s"), design.pump.max_flow_m3_s, "L/min", scale=6e4))
-    cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
-    port_area = math.pi * design.valves.port_radius_m ** 2
-    for i, j in enumerate(JOINTS):
-        path_flow = max(peak_of(f"{j}_flow_m3_s"), peak_of(f"{j}_return_flow_m3_s"))  # supply or return path
-        limits.append(_limit(f"{j}_valve_flow", f"{j} valve flow", path_flow, design.valves.max_flow_m3_s, "L/min", scale=6e4))
-        row = _limit(f"{j}_cylinder_pressure", f"{j} cylinder pressure", peak_of(f"{j}_pressure_drop_Pa"), ps, "MPa", scale=1e-6)
-        for (load, case), s in zip(sized_cases(design), series):
-            neg = s[f"{j}_valve_drop_Pa"] < 0.0
-            if neg.any():  # Eqs 6.26-6.28: a negative valve drop means the cylinder is undersized
-                row["message"] += (f"; undersized: the valve drop turns negative at t = {s['time_s'][np.argmax(neg)]:.3f} s "
-                                   f"({load} {case}); a larger bore or a higher supply pressure fixes it")
-                break
-        limits.append(row)
-        q = np.concatenate([s[f"{j}_flow_m3_s"] for s in series])
-        dpv = np.concatenate([s[f"{j}_valve_drop_Pa"] for s in series])
-        need = valve_required_area_m2(q, dpv, cd, rho, margin)
-        limits.append(_limit(f"{j}_valve_port", f"{j} valve port area", need, port_area, "mm2", scale=1e6))
-        cyl = getattr(design.cylinders, j)
-        push = max(float(np.max(s[f"{j}_cylinder_force_N"])) for s in series)
-        p_cr = euler_buckling_load_n(cyl.rod_m, cyl.extended_length_m, design.sizing.rod_elastic_modulus_pa)
-        factor = p_cr / push if push > 0 else float("inf")
-        if math.isfinite(factor):
-            limits.append(_limit(f"{j}_rod_buckling", f"{j} rod buckling factor", factor, design.sizing.buckling_safety_factor, "",
-                                 higher_is_worse=False))
-    return CheckResult(design.name, gate, t_cycle, limits)
+    return design.valves.max_pressure_pa / design.sizing.counterbalance_ratio
 
 
-# ----------------------------------------------------------------------------- thesis comparison
+def port_demand(column, supply_pressure_pa, vapour_pressure_pa) -> dict:
+    """(flow, drop) arrays the valve port must pass for each port model, from a cylinder's time-series columns.
 
-THESIS = {
-    "alpha_c_deg": 73.0, "beta_deg": 38.0, "N_w": 0.6875, "N_c": 1.8481, "N_q": 0.8860, "force_kN": 4.5,
-    "peak_power_initial_kW": 5.0, "optimal_cycle_time_s": 10.0, "bores_mm": (52.2, 45.1, 40.9),
-    "bores_in": (2.25, 2.0, 1.75), "pump_flow_m3_s": 4.7e-4, "port_radius_mm": 1.5, "port_in": 0.125,
-    "response_time_s": 0.002,
-}
+    ``column(name)`` returns the concatenated ``<j>_<name>`` column over the envelope.
+    ``"two-edge"``: the meter-in flow against the drop across the meter-in edge, p_s - p_in, of the
+    matched valve (Eqs 4.8-4.9), over the driving samples and the overrunning ones the valve meters
+    without cavitating. ``"single-orifice"``: Eq 6.33, |Q| against p_s - |dp| (Eqs 6.26-6.28),
+    over the driving samples. Holding samples pass no flow; overrunning loads beyond what the
+    valve meters are the load-holding valve's (:func:`load_holding`).
+    """
+    cls = column("load_class")
+    driving = cls == "driving"
+    metered = driving | ((cls == "overrunning") & cavitation_free(column("meter_in_pressure_Pa"), vapour_pressure_pa))
+    return {"two-edge": (np.where(metered, column("inlet_flow_m3_s"), 0.0), column("meter_in_drop_Pa")),
+            "single-orifice": (np.where(driving, column("flow_m3_s"), 0.0), column("valve_drop_Pa"))}
 
 
-def _row(quantity, unit, thesis, tool, reason):
-    rel = (tool - thesis) / abs(thesis) if thesis not in (0, None) and tool is not None and math.isfinite(tool) else None
-    return {"quantity": quantity, "unit": unit, "thesis": thesis, "tool": tool, "relative_difference": rel,
-            "reason": reason if rel is None or abs(rel) > 1e-3 else "agrees"}
+def load_holding(column, bore_m, rod_m, vapour_pressure_pa, counterbalance_ratio) -> dict:
+    """What the overrunning samples of one cylinder need from a load-holding valve.
+
+    Returns the peak overrunning force [N], the peak load-induced pressure |F| / A_out [Pa]
+    (:func:`load_induced_pressure_pa`), the lowest meter-in pressure the matched valve gives on
+    those samples [Pa], whether it cavitates there (the load runs away from the plain valve), and
+    the counterbalance setting = ratio x peak load-induced pressure [MPa] (0 when it never overruns).
+    """
+    cls = column("load_class")
+    ov = cls == "overrunning"
+    f, v = column("cylinder_force_N"), column("piston_velocity_m_s")
+    if not np.any(ov):
+        return {"peak_overrunning_force_N": 0.0, "peak_load_induced_pressure_Pa": 0.0,
+                "min_meter_in_pressure_overrunning_Pa": None, "overrun_cavitates": False,
+                "counterbalance_setting_MPa": 0.0, "overrunning_fraction": 0.0}
+    p_load = load_induced_pressure_pa(f[ov], v[ov], bore_m, rod_m)
+    p_in = column("meter_in_pressure_Pa")[ov]
+    peak_p = float(np.max(p_load))
+    return {"peak_overrunning_force_N": float(np.max(np.abs(f[ov]))), "peak_load_induced_pressure_Pa": peak_p,
+            "min_meter_in_pressure_overrunning_Pa": float(np.min(p_in)),
+            "overrun_cavitates": bool(np.any(~cavitation_free(p_in, vapour_pressure_pa))),
+            "counterbalance_setting_MPa": counterbalance_ratio * peak_p / 1e6,
+            "overrunning_fraction": float(np.mean(ov))}
 
 
-def thesis_comparison(design: Design, result: SizingResult, response_time_s: float | None = None) -> list:
-    """Each headline number of the thesis beside this tool's value for the design, with the reason they differ."""
-    sf = result.soil
-    s = design.soil
-    nw38, nc38, nq38 = (float(x) for x in n_factors(np.deg2rad(38.0), sf["alpha_rad"], s.internal_friction_rad,
-                                                    s.rake_angle_rad, s.soil_tool_friction_rad))
-    nw_t, _, nq_t = (float(x) for x in n_factors(np.deg2rad(38.0), sf["alpha_reproducing_thesis_rad"],
-                                                 s.internal_friction_rad, s.rake_angle_rad, s.soil_tool_friction_rad))
-    by = {r["case"] + r["load"]: r for r in result.sweep}
-    err, ree = by["ERRfree"], by["REEfree"]
-    ratio = max(abs(err[f"{j}_peak_torque_Nm"] / ree[f"{j}_peak_torque_Nm"] - 1.0) for j in JOINTS)
-    mech = result.power_by_basis["mechanical"]
-    hyd = result.power_by_basis["hydraulic"]
-    alpha_used = math.degrees(sf["alpha_rad"])
-    alpha_thesis = math.degrees(sf["alpha_reproducing_thesis_rad"])
-    nw_min = float(n_factors(sf["beta_rad"], sf["alpha_rad"], s.internal_friction_rad, s.rake_angle_rad,
-                             s.soil_tool_friction_rad)[0])
-    beta_why = (f"with alpha = {alpha_used:.2f} deg N_w has no positive minimum (erratum 3); " if nw_min <= 0 else
-                f"with alpha = {alpha_used:.2f} deg; ") + f"the thesis's beta follows alpha = {alpha_thesis:.2f} deg"
-    nw_why = (f"Eq 3.35 with alpha = {alpha_used:.2f} deg gives " + ("a negative N_w (erratum 3)" if nw38 <= 0 else f"{nw38:.4f}")
-              + f"; alpha = {alpha_thesis:.2f} deg gives {nw_t:.4f}")
-    # the thesis's digging power: the digging cases alone, at the initial cycle time
-    t_init = result.initial_cycle_time_s
-    force = sf["force_N"]
-    dig_peak = max(float(np.max(pw.total_joint_power_w(pw.joint_powers_w(m.torque_nm, m.qd))))
-                   for m in (case_motion(design, c, "digging", t_init, soil_force_n=force) for c in design.duty.digging_cases))
-    rows = [
-        _row("critical cutting angle alpha_c (Eq 3.38)", "deg", THESIS["alpha_c_deg"], math.degrees(sf["alpha_c_rad"]), "rounding"),
-        _row("slip angle beta minimising N_w", "deg", THESIS["beta_deg"], math.degrees(sf["beta_rad"]), beta_why),
-        _row("N_w at beta = 38 deg", "-", THESIS["N_w"], nw38, nw_why),
-        _row("N_c at beta = 38 deg", "-", THESIS["N_c"], nc38, "N_c does not depend on alpha"),
-        _row("N_q at beta = 38 deg", "-", THESIS["N_q"], nq38,
-             f"with alpha = {math.degrees(sf['alpha_reproducing_thesis_rad']):.2f} deg: {nq_t:.4f} (erratum 3)"),
-        _row("digging force F", "kN", THESIS["force_kN"], sf["force_N"] / 1e3,
-             "the design gives the critical force directly; Eq 3.34 without the unknown swept volume gives "
-             f"{sf['wedge_force_N']/1e3:.2f} kN (erratum 4)"),
-        _row("ERR vs REE peak |torque| relative difference", "-", 0.0, ratio, "time reverses of each other: equal peaks"),
-        _row(f"peak total joint power, digging, initial cycle ({result.initial_cycle_time_s:g} s)", "kW",
-             THESIS["peak_power_initial_kW"], dig_peak / 1e3,
-             "the thesis's initial cycle time is in a lost figure; this design file assumes "
-             f"{result.initial_cycle_time_s:g} s"),
-        _row("shortest cycle time within engine power (mechanical basis, Eq 6.22)", "s",
-             THESIS["optimal_cycle_time_s"], mech["minimum_cycle_time_s"],
-             "exact linkage, and the assumed edge angle and joint ranges (lost figures); joint power does not depend on bores"),
-        _row("shortest cycle time within engine power (hydraulic basis p_s Q / eta, catalogue bores)", "s",
-             THESIS["optimal_cycle_time_s"], hyd["minimum_cycle_time_s"],
-             "a pressure-compensated pump draws p_s Q whatever the load (erratum 11); the thesis used joint power"),
-    ]
-    for i, j in enumerate(JOINTS):
-        c = result.cylinders[i]
-        why = ("mostly the assumed bucket range and edge angle (lost figures): the peak force falls near the end of "
-               "the range, where the linkage's lever is shortest" if j == "bucket" else
-               "pin layout derived from the thesis's lengths; assumed joint ranges and edge angle (lost figures)")
-        rows.append(_row(f"optimal {j} bore (full-area rule, thesis method)", "mm", THESIS["bores_mm"][i],
-                         c["optimal_bore_full_area_mm"], why))
-        same = abs(c["optimal_bore_mm"] - c["optimal_bore_full_area_mm"]) <= 1e-9 * c["optimal_bore_mm"]
-        rows.append(_row(f"optimal {j} bore ({result.area_rule} area rule)", "mm", THESIS["bores_mm"][i], c["optimal_bore_mm"],
-                         "as the full-area rule: the critical load pushes, so the full piston area works" if same else
-                         "annulus area when the cylinder pulls (erratum 10), plus the reasons above"))
-        rows.append(_row(f"catalogue {j} bore", "in", THESIS["bores_in"][i], c["catalogue_bore_in"],
-                         "rounded up from this tool's optimum"))
-    rows.append(_row("pump flow (peak total)", "m3/s", THESIS["pump_flow_m3_s"], result.pump["peak_flow_m3_s"],
-                     "flow of the sized catalogue bores over the envelope; annulus on retraction"))
-    r_opt = max(c["optimal_port_radius_mm"] for c in result.cylinders)
-    rows.append(_row("valve port radius (largest of the three)", "mm", THESIS["port_radius_mm"], r_opt,
-                     f"smallest radius with the demand {design.sizing.valve_flow_margin*100:g} % under Eq 6.33; the thesis tuned by eye"))
-    rows.append(_row("valve port (catalogue, largest of the three)", "in", THESIS["port_in"],
-                     max(c["catalogue_port_diameter_in"] for c in result.cylinders), "rounded up from this tool's radius"))
-    if response_time_s is not None:
-        rows.append(_row("unloaded arm cylinder response, valve fully open", "s", THESIS["response_time_s"], response_time_s,
-                         "dead volumes and piston mass are assumptions; time after which the piston speed stays within 5 % of its final value (the thesis does not define its 0.002 s)"))
-    return rows
+def holding_message(joint: str, row: dict) -> str:
+    """One line on an overrunning cylinder: what holds it, and the counterbalance valve it needs."""
+    base = (f"the {joint} cylinder overruns (the load runs ahead of the oil) with up to "
+            f"{row['peak_overrunning_force_N']/1e3:.1f} kN, {row['peak_load_induced_pressure_Pa']/1e6:.1f} MPa induced on its "
+            "meter-out side")
+    if row["overrun_cavitates"]:
+        return (base + f"; the plain valve cannot meter it (the meter-in side falls to "
+                f"{row['min_meter_in_pressure_overrunning_Pa']/1e6:.2f} MPa and cavitates): fit a counterbalance "
+                f"(load-holding) valve on that port set at {row['counterbalance_setting_MPa']:.1f} MPa, not a bigger bore")
+    return (base + "; the valve's meter-out edge meters it without cavitation; a counterbalance (load-holding) "
+            f"valve set at {row['counterbalance_setting_MPa']:.1f} MPa would also hold it against leakage and hose failure")
+
+
+# the CI gate and the thesis comparison live in their own modules; re-exported here (imported last:
+# both import this module)
+from .check import CheckResult, check_design  # noqa: E402
+from .thesis import THESIS, thesis_comparison  # noqa: E402

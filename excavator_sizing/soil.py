@@ -31,8 +31,21 @@ __all__ = [
     "alpha_reproducing",
     "wedge_force",
     "tip_force_components",
+    "engagement_gate",
+    "reaction_direction",
+    "resistive_tip_force",
     "soil_summary",
+    "SOIL_DIRECTIONS",
+    "DEFAULT_ENGAGEMENT_SPEED_M_S",
 ]
+
+#: Direction laws of the soil reaction (``soil.direction``): ``"against-travel"`` (default) opposes the
+#: tip's velocity, tilted by the soil-tool friction angle as Eqs 3.39-3.41 tilt it from the edge normal;
+#: ``"bucket-fixed"`` keeps the thesis's fixed direction theta_b in the bucket frame (Eq 3.41), gated.
+SOIL_DIRECTIONS = ("against-travel", "bucket-fixed")
+
+#: Tip speed [m/s] over which the soil reaction builds up from zero (at rest) to its full value.
+DEFAULT_ENGAGEMENT_SPEED_M_S = 5.0e-3
 
 #: Gravitational acceleration used by default [m/s^2] (the thesis does not state its value).
 STANDARD_GRAVITY_M_S2 = 9.81
@@ -311,6 +324,103 @@ def tip_force_components(force_n, soil_tool_friction_rad, edge_angle_rad, bucket
     return np.stack(np.broadcast_arrays(f_x, f_y), axis=-1)
 
 
+def engagement_gate(speed_m_s, engagement_speed_m_s=DEFAULT_ENGAGEMENT_SPEED_M_S):
+    """Fraction [-] of the digging force that acts at a cutting speed: a smoothstep from 0 to 1.
+
+    ``g(s) = 3 x^2 - 2 x^3`` with ``x = clip(s / v_e, 0, 1)``: zero at rest and for motion away
+    from the soil (s <= 0), full above the engagement speed v_e, continuously differentiable
+    between (a rigid-plastic soil, regularised so that a stiff integrator can step through it).
+    Not in the thesis, whose force is constant (see docs/thesis-errata.md on the soil law).
+
+    Parameters
+    ----------
+    speed_m_s : float or array_like
+        Speed of the tip into the soil [m/s].
+    engagement_speed_m_s : float
+        Speed v_e [m/s] at which the full force is reached, > 0.
+    """
+    x = np.clip(np.asarray(speed_m_s, dtype=float) / engagement_speed_m_s, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def reaction_direction(direction, soil_tool_friction_rad, edge_angle_rad, bucket_angle_abs_rad, tip_velocity_m_s):
+    """Unit direction of the soil reaction and the tip's speed into the soil (Eqs 3.39-3.44).
+
+    ``"against-travel"``: with u = v / |v| the direction of travel, the unit reaction is
+    -cos(sigma) u + sin(sigma) R90 u (R90 the counter-clockwise quarter turn): Eqs 3.39-3.41 with
+    the edge's normal along the travel, so the reaction opposes the motion at every instant; the
+    speed into the soil is |v|. ``"bucket-fixed"``: the thesis's fixed direction in the bucket
+    frame, theta_b (Eq 3.41) rotated by phi4 (Eqs 3.42-3.44); the speed into the soil is the
+    tip's speed against it, -f_hat . v.
+
+    Parameters
+    ----------
+    direction : {"against-travel", "bucket-fixed"}
+    soil_tool_friction_rad : float
+        Soil-tool friction angle sigma [rad].
+    edge_angle_rad : float
+        Edge angle theta_b [rad] (``"bucket-fixed"`` only).
+    bucket_angle_abs_rad : float or array_like, (...)
+        phi4 = theta2 + theta3 + theta4 [rad] (``"bucket-fixed"`` only).
+    tip_velocity_m_s : array_like, (..., 2)
+        Tip velocity in the base frame [m/s].
+
+    Returns
+    -------
+    unit : numpy.ndarray, (..., 2)
+        Unit vector of the reaction on the tip, base frame (zero where the tip is at rest with
+        ``"against-travel"``).
+    speed_into_m_s : numpy.ndarray, (...)
+        Tip speed into the soil [m/s] (<= 0: moving away or at rest).
+    """
+    v = np.asarray(tip_velocity_m_s, dtype=float)
+    vx, vy = v[..., 0], v[..., 1]
+    if direction == "against-travel":
+        speed = np.hypot(vx, vy)
+        safe = np.where(speed > 0.0, speed, 1.0)
+        ux, uy = np.where(speed > 0.0, vx / safe, 0.0), np.where(speed > 0.0, vy / safe, 0.0)
+        c, s = np.cos(soil_tool_friction_rad), np.sin(soil_tool_friction_rad)
+        unit = np.stack([-c * ux - s * uy, -c * uy + s * ux], axis=-1)   # -cos(sigma) u + sin(sigma) (-u_y, u_x)
+        return unit, speed
+    if direction == "bucket-fixed":
+        phi4 = np.broadcast_to(np.asarray(bucket_angle_abs_rad, dtype=float), vx.shape)
+        unit = tip_force_components(1.0, soil_tool_friction_rad, edge_angle_rad, phi4)
+        return unit, -(unit[..., 0] * vx + unit[..., 1] * vy)
+    raise ValueError(f"soil direction must be one of {', '.join(SOIL_DIRECTIONS)}; got {direction!r}")
+
+
+def resistive_tip_force(direction, force_n, soil_tool_friction_rad, edge_angle_rad, bucket_angle_abs_rad,
+                        tip_velocity_m_s, engagement_speed_m_s=DEFAULT_ENGAGEMENT_SPEED_M_S):
+    """The soil reaction on the bucket tip [N], base frame: the one law the sizing and the simulation share.
+
+    f = F g(s) f_hat, with f_hat and the speed into the soil s from :func:`reaction_direction`
+    (Eqs 3.39-3.44) and g the engagement gate (:func:`engagement_gate`): zero at rest, full while
+    the tip cuts faster than the engagement speed. With either direction law f . v <= 0: the soil
+    never drives the machine. ``"against-travel"`` (default) opposes the velocity itself;
+    ``"bucket-fixed"`` keeps the thesis's direction, which depends on the unknown edge angle
+    theta_b and only partly opposes the motion when the tip travels another way (so it is not
+    the default).
+
+    Parameters
+    ----------
+    direction : {"against-travel", "bucket-fixed"}
+    force_n : float or array_like
+        Digging force F [N] (Eq 3.34 or the design's critical force).
+    soil_tool_friction_rad, edge_angle_rad, bucket_angle_abs_rad, tip_velocity_m_s
+        As :func:`reaction_direction`.
+    engagement_speed_m_s : float
+        Tip speed [m/s] at which the full force acts.
+
+    Returns
+    -------
+    numpy.ndarray, (..., 2)
+        Force on the tip [N], base frame.
+    """
+    unit, speed = reaction_direction(direction, soil_tool_friction_rad, edge_angle_rad, bucket_angle_abs_rad,
+                                     tip_velocity_m_s)
+    return (np.asarray(force_n, dtype=float) * engagement_gate(speed, engagement_speed_m_s))[..., None] * unit
+
+
 def soil_summary(
     soil_tool_friction_rad,
     rake_angle_rad,
@@ -406,14 +516,22 @@ def soil_factors(design):
     return out
 
 
-def design_tip_force(design, q, force_n=None):
-    """Force [N], (N, 2), that the soil applies to the bucket tip at poses ``q`` (N, 3) (Eqs 3.39-3.44).
+def design_tip_force(design, q, qd, force_n=None):
+    """Soil force [N], (N, 2), on the bucket tip at poses ``q`` and joint rates ``qd`` (N, 3).
 
-    ``force_n`` [N] is the digging force; default the design's (:func:`soil_factors`).
+    The design's law (``soil.direction``, :func:`resistive_tip_force`) with the tip velocity
+    v = J_tip(q) qd (Eqs 3.46-3.47). ``force_n`` [N] is the digging force; default the design's
+    (:func:`soil_factors`).
     """
+    from .dynamics import tip_jacobian  # the tip's kinematics (r13-r18) live with the dynamics
+
     q = np.atleast_2d(np.asarray(q, float))
+    qd = np.atleast_2d(np.asarray(qd, float))
     force = soil_factors(design)["force_N"] if force_n is None else force_n
-    return tip_force_components(force, design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad, q.sum(axis=1))
+    v = np.einsum("nij,nj->ni", tip_jacobian(design, q), qd)
+    s = design.soil
+    return resistive_tip_force(s.direction, force, s.soil_tool_friction_rad, s.edge_angle_rad, q.sum(axis=1), v,
+                               s.engagement_speed_m_s)
 
 
 def n_factor_curve(design, n=177, bounds_rad=(np.deg2rad(1.0), np.deg2rad(89.0))):
