@@ -416,6 +416,22 @@ def _set_in_text(text: str, key: str, value) -> str:
     return "\n".join(lines)
 
 
+def _as_new_design(text: str, stem: str) -> str:
+    """The reference design's text as the start of a new design: named after the file, no thesis claim.
+
+    ``design.name`` becomes the file's stem (made a safe report-folder name), so a new design never
+    writes over the reference report; ``thesis_reference = true`` is commented out (a changed machine
+    is not the thesis's), with a note to put it back only for the thesis's own machine.
+    """
+    import re
+
+    name = re.sub(r"[^A-Za-z0-9._-]+", "-", stem).strip(".-")[:100] or "my-design"
+    text = _set_in_text(text, "design.name", name)
+    return re.sub(r"(?m)^thesis_reference = true",
+                  "# thesis_reference = true   # only for the thesis's own machine: reports then compare with the thesis",
+                  text, count=1)
+
+
 def _toml_literal(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -456,7 +472,7 @@ def init(path, force, sets, quiet):
         target = target / REFERENCE_DESIGN.name
     if target.exists() and not force:
         raise InputError("PATH", f"{target} exists; pass --force to overwrite it or give another PATH")
-    text = REFERENCE_DESIGN.read_text(encoding="utf-8")
+    text = _as_new_design(REFERENCE_DESIGN.read_text(encoding="utf-8"), target.stem)
     expected = apply_overrides(tomllib.loads(text), list(sets))  # names a bad key before anything else
     for item in sets:
         text = _set_in_text(text, *parse_override(item))
@@ -599,30 +615,33 @@ Examples:
   excavator-size sweep
   excavator-size sweep --cycle-time 5 --format csv > sweep.csv
   excavator-size sweep --load digging --format json
+  excavator-size sweep --bores sized --format csv    # the report's sweep.csv
 """)
 @_design_option
 @click.option("--cycle-time", "cycle_time", type=float, default=None, metavar="S",
               help="Cycle time [s] (default: duty.cycle_time_s of the design).")
 @click.option("--load", type=click.Choice(("all", "free", "digging")), default="all", show_default=True,
               help="Which load to show.")
+@click.option("--bores", type=click.Choice(("design", "sized")), default="design", show_default=True,
+              help="Pressures, flows and pump power with the design's own bores or the catalogue bores `size` proposes.")
 @_format_option
 @_common_options
-def sweep(design_path, cycle_time, load, fmt, sets, quiet):
+def sweep(design_path, cycle_time, load, bores, fmt, sets, quiet):
     """Peak joint torques and powers of the eight motion cases (thesis Table 6.4), free and digging."""
     design = _load(design_path, sets)
     _check_cycle_time(cycle_time)
     with _progress(quiet) as progress:
         progress("sweeping the motion cases", 0, 1)
-        rows = _rows(_sizing().sweep(design, cycle_time_s=cycle_time))
+        rows = _rows(_sizing().sweep(design, cycle_time_s=cycle_time, bores=bores))
     if load != "all":
         rows = [r for r in rows if r.get("load") == load]
     t = cycle_time or design.duty.cycle_time_s
     shown = ["case", "load"] + [f"{j}_peak_torque_Nm" for j in JOINTS] + [
         "peak_total_power_W", "peak_total_flow_m3_s", "peak_pump_power_W", "sized", "critical"]
-    _emit(rows, fmt, f"Motion-case sweep of {design.name} at a {t:g} s cycle (peak values)",
+    _emit(rows, fmt, f"Motion-case sweep of {design.name} at a {t:g} s cycle (peak values, {bores} bores)",
           columns=None if fmt != "table" else [c for c in shown if any(c in r for r in rows)],
-          note=None if quiet else "critical: the case with the highest peak total joint power for its load; "
-                                  "sized: in the sizing envelope. --format csv gives every column.")
+          note=None if quiet else "critical: the case with the highest peak power on the gated basis for its load "
+                                  "(ties: Table 6.4 order); sized: in the sizing envelope. --format csv gives every column.")
 
 
 def _check_cycle_time(value):
