@@ -19,6 +19,8 @@ All angles in radians, lengths in metres, forces in newtons (SI).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
@@ -34,6 +36,7 @@ __all__ = [
     "engagement_gate",
     "reaction_direction",
     "resistive_tip_force",
+    "resistive_tip_force_scalar",
     "soil_summary",
     "SOIL_DIRECTIONS",
     "DEFAULT_ENGAGEMENT_SPEED_M_S",
@@ -419,6 +422,35 @@ def resistive_tip_force(direction, force_n, soil_tool_friction_rad, edge_angle_r
     unit, speed = reaction_direction(direction, soil_tool_friction_rad, edge_angle_rad, bucket_angle_abs_rad,
                                      tip_velocity_m_s)
     return (np.asarray(force_n, dtype=float) * engagement_gate(speed, engagement_speed_m_s))[..., None] * unit
+
+
+def resistive_tip_force_scalar(direction, force_n, soil_tool_friction_rad, edge_angle_rad, bucket_angle_abs_rad,
+                               tip_vx_m_s, tip_vy_m_s, engagement_speed_m_s=DEFAULT_ENGAGEMENT_SPEED_M_S):
+    """:func:`resistive_tip_force` for one state in plain floats: the forward simulation's fast path.
+
+    The same law term by term (Eqs 3.39-3.44 with the engagement gate), without numpy's per-call
+    overhead; a test holds the two equal to 1e-12 over random states. Returns (F_x, F_y) [N].
+    """
+    if direction == "against-travel":
+        speed = math.hypot(tip_vx_m_s, tip_vy_m_s)
+        if speed == 0.0:
+            return 0.0, 0.0
+        ux, uy = tip_vx_m_s / speed, tip_vy_m_s / speed
+        c, s = math.cos(soil_tool_friction_rad), math.sin(soil_tool_friction_rad)
+        fx, fy = -c * ux - s * uy, -c * uy + s * ux
+        into = speed
+    elif direction == "bucket-fixed":
+        tangential, normal = math.sin(soil_tool_friction_rad), math.cos(soil_tool_friction_rad)
+        cb, sb = math.cos(edge_angle_rad), math.sin(edge_angle_rad)
+        fx4, fy4 = -tangential * cb + normal * sb, -tangential * sb - normal * cb   # Eq 3.41 per unit force
+        c4, s4 = math.cos(bucket_angle_abs_rad), math.sin(bucket_angle_abs_rad)
+        fx, fy = c4 * fx4 - s4 * fy4, s4 * fx4 + c4 * fy4                            # Eqs 3.43-3.44
+        into = -(fx * tip_vx_m_s + fy * tip_vy_m_s)
+    else:
+        raise ValueError(f"soil direction must be one of {', '.join(SOIL_DIRECTIONS)}; got {direction!r}")
+    x = into / engagement_speed_m_s
+    gate = 0.0 if x <= 0.0 else 1.0 if x >= 1.0 else x * x * (3.0 - 2.0 * x)
+    return force_n * gate * fx, force_n * gate * fy
 
 
 def soil_summary(

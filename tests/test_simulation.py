@@ -352,18 +352,19 @@ def test_fast_dynamics_matches_library(design):
     for _ in range(100):
         q = rng.uniform(ranges[:, 0], ranges[:, 1])
         qd = rng.normal(size=3) * 2.0
-        tip = soil.design_tip_force(design, q[None])[0]
+        tip = soil.design_tip_force(design, q[None], qd[None])[0]
         m00, m01, m02, m11, m12, m22, *h = model.mass_bias(*q, *qd, tip=tuple(tip))
         mass = np.array([[m00, m01, m02], [m01, m11, m12], [m02, m12, m22]])
         ref_mass = dynamics.mass_matrix(design, q[None])[0]
         ref_bias = dynamics.bias_torques(design, q[None], qd[None], tip[None])[0]
         assert np.max(np.abs(mass - ref_mass)) <= 1e-9 * np.max(np.abs(ref_mass))
         assert np.max(np.abs(np.array(h) - ref_bias)) <= 1e-9 * np.max(np.abs(ref_bias))
-        fhat = tip / np.linalg.norm(tip)
-        # cutting into the soil (against the reaction) at 1 m/s: the full Eqs 3.41-3.44 reaction
-        np.testing.assert_allclose(model.tip_force(q.sum(), *(-fhat)), tip, rtol=1e-12, atol=1e-9)
-        # moving away from it, or at rest: none (the reaction only resists)
-        assert model.tip_force(q.sum(), *fhat) == (0.0, 0.0)
+        # the simulation's soil force is the sizing's law (soil.design_tip_force) at the same state
+        v = dynamics.tip_jacobian(design, q[None])[0] @ qd
+        np.testing.assert_allclose(model.tip_force(q.sum(), *v), tip, rtol=1e-12, atol=1e-9)
+        # it opposes the motion, tilted by the soil-tool friction angle, and is zero at rest
+        cos_angle = -(tip @ v) / (np.linalg.norm(tip) * np.linalg.norm(v))
+        assert cos_angle == pytest.approx(np.cos(design.soil.soil_tool_friction_rad), rel=1e-12)
         assert model.tip_force(q.sum(), 0.0, 0.0) == (0.0, 0.0)
         np.testing.assert_allclose(model.tip_velocity(*q, *qd), dynamics.tip_jacobian(design, q[None])[0] @ qd,
                                    rtol=1e-12, atol=1e-12)
@@ -485,8 +486,11 @@ def test_start_pose_and_initial_equilibrium(design, default_run):
     retracted = np.minimum(lengths[0], lengths[1])
     start = kinematics.cylinder_lengths(design, default_run.q[:1])[0]
     np.testing.assert_allclose(start, retracted + 1e-3, atol=1e-9)
-    # boom and arm ranges end where the cylinder is fully closed: x0 = nudge
-    np.testing.assert_allclose(default_run.piston_position_m[0, :2], 1e-3, atol=1e-9)
+    # the piston starts that far out of its closed length (x0 = nudge where the range ends at the
+    # fully closed cylinder, as the boom's does; more where the transmission-angle floor clips it first)
+    closed = np.array([c.closed_length_m for c in design.cylinders])
+    np.testing.assert_allclose(default_run.piston_position_m[0], retracted + 1e-3 - closed, atol=1e-9)
+    assert default_run.piston_position_m[0, 0] == pytest.approx(1e-3, abs=1e-9)
     # valves shut: without leakage the pose is held exactly; with it the links creep by the
     # laminar leakage across the pistons, Q = C_ip (p_A - p_B), i.e. v = C_ip p_A / A_p (< 0.1 mm/s)
     held = sim.simulate_excavator(design, None, t_end_s=0.2, commands=[0.0, 0.0, 0.0], leakage=False)

@@ -307,3 +307,21 @@ def test_reference_design_soil_resists_the_cut():
     assert assisting < 0.05 * abs(work)
     # the force magnitude is the design's critical force throughout
     assert np.allclose(np.hypot(*motion.tip_force_n.T), design.soil.critical_force_n, rtol=1e-12)
+
+
+@pytest.mark.parametrize("direction", soil.SOIL_DIRECTIONS)
+def test_scalar_fast_path_equals_the_vectorised_law(direction):
+    """soil.resistive_tip_force_scalar (the simulation's) equals soil.resistive_tip_force (the sizing's) to 1e-12,
+    through the gate's ramp, at full engagement and at rest."""
+    rng = np.random.default_rng(11)
+    n = 400
+    phi4 = rng.uniform(-np.pi, np.pi, n)
+    v = rng.normal(size=(n, 2)) * rng.choice([1e-4, 2e-3, 1.0], size=(n, 1))
+    v[:5] = 0.0
+    edge, v_e, force = np.deg2rad(170.0), 5e-3, 4500.0
+    vec = soil.resistive_tip_force(direction, force, SIGMA, edge, phi4, v, v_e)
+    sca = np.array([soil.resistive_tip_force_scalar(direction, force, SIGMA, edge, p, vx, vy, v_e)
+                    for p, (vx, vy) in zip(phi4, v)])
+    np.testing.assert_allclose(sca, vec, rtol=1e-12, atol=1e-12 * force)
+    assert np.all((vec * v).sum(axis=1) <= 1e-12 * force)  # never drives the machine
+    np.testing.assert_array_equal(vec[:5], 0.0)            # zero at rest

@@ -84,35 +84,22 @@ class ExcavatorModel:
             pivot = kinematics.pivot_in_proximal(design, name)
             self._kind.append(("pair", _pin_pair_constants((fixed.x_m, fixed.y_m), (moving.x_m, moving.y_m), pivot)))
             self._pins.append((fixed.body, (fixed.x_m, fixed.y_m), moving.body, (moving.x_m, moving.y_m)))
-        force = float(soil_model.soil_factors(design)["force_N"])
-        sigma, theta_b = design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad
-        tangential, normal = force * math.sin(sigma), force * math.cos(sigma)
-        # Eq 3.41: the soil reaction in the bucket frame; rotated by phi4 into the base frame (3.43-3.44)
-        self.tip_force_bucket_frame_n = (-tangential * math.cos(theta_b) + normal * math.sin(theta_b),
-                                         -tangential * math.sin(theta_b) - normal * math.cos(theta_b))
+        self.soil_force_n = float(soil_model.soil_factors(design)["force_N"])
+        self._soil = (design.soil.direction, design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad,
+                      design.soil.engagement_speed_m_s)
 
     # ------------------------------------------------------------------ kinematics
-    #: tip speed [m/s] into the soil over which the soil reaction builds up from 0 to its full value
-    SOIL_ENGAGEMENT_SPEED_M_S = 5.0e-3
-
     def tip_force(self, phi4, tip_vx, tip_vy):
-        """Soil force on the bucket tip in the base frame [N] (Eqs 3.41-3.44), made resistive.
+        """Soil force on the bucket tip in the base frame [N]: the law the sizing uses too.
 
-        The thesis's reaction has a fixed direction in the bucket frame. In a forward simulation it
-        must never drive the machine: it acts only while the tip moves against it, building up
-        smoothly (smoothstep) over :attr:`SOIL_ENGAGEMENT_SPEED_M_S` of tip speed into the soil,
-        like a rigid-plastic soil; at rest or moving away it is zero. So its power F . v is never
-        positive.
+        :func:`soil.resistive_tip_force_scalar` (the plain-float twin of
+        :func:`soil.resistive_tip_force`, tested equal): the reaction acts only while the tip cuts,
+        building up over ``soil.engagement_speed_mm_s``, and opposes the tip's motion
+        (``soil.direction``), so its power F . v is never positive. This method is the only place
+        the simulation evaluates the soil force.
         """
-        fx4, fy4 = self.tip_force_bucket_frame_n
-        c, s = math.cos(phi4), math.sin(phi4)
-        fx, fy = c * fx4 - s * fy4, s * fx4 + c * fy4
-        magnitude = math.hypot(fx, fy)
-        if magnitude == 0.0:
-            return 0.0, 0.0
-        into = -(fx * tip_vx + fy * tip_vy) / (magnitude * self.SOIL_ENGAGEMENT_SPEED_M_S)
-        gate = 0.0 if into <= 0.0 else 1.0 if into >= 1.0 else into * into * (3.0 - 2.0 * into)
-        return gate * fx, gate * fy
+        direction, sigma, theta_b, v_e = self._soil
+        return soil_model.resistive_tip_force_scalar(direction, self.soil_force_n, sigma, theta_b, phi4, tip_vx, tip_vy, v_e)
 
     def tip_velocity(self, q0, q1, q2, w0, w1, w2):
         """Bucket tip velocity [m/s] in the base frame (Eqs 3.46-3.47: r13-r18 times the joint rates)."""
