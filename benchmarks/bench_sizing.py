@@ -1,6 +1,7 @@
 """Wall time of a full ``size_design`` on the reference design and its growth with the samples.
 
-Run:  python benchmarks/bench_sizing.py      (target: under 0.5 s at the design's 1001 samples)
+Run:  python benchmarks/bench_sizing.py      (target: under 0.5 s at the design's 1001 samples, and
+linear in the samples: the bores are closed forms of the peak push and pull, computed once)
 The baseline in the same process is one bare ``joint_torques`` call over all 16 case-load
 trajectories, the irreducible physics the pipeline is built on.
 """
@@ -26,8 +27,8 @@ def best_of(fn, repeats=5):
 
 
 def main():
-    print(f"{'samples':>8} {'size_design [s]':>16} {'check_design [s]':>17} {'torques only [s]':>17} {'peak mem [MB]':>14}")
-    for n in (201, 1001, 5001, 20001):
+    print(f"{'samples':>8} {'size_design [s]':>16} {'us/sample':>10} {'check_design [s]':>17} {'torques only [s]':>17} {'peak mem [MB]':>14}")
+    for n in (201, 1001, 5001, 20001, 100001):
         design = es.load_design(overrides=[f"duty.samples={n}"])
         sizing.size_design(design)  # warm caches (catalogue files)
         t_size = best_of(lambda: sizing.size_design(design))
@@ -41,7 +42,7 @@ def main():
         sizing.size_design(design)
         peak = tracemalloc.get_traced_memory()[1] / 1e6
         tracemalloc.stop()
-        print(f"{n:>8} {t_size:>16.3f} {t_check:>17.3f} {t_tau:>17.4f} {peak:>14.1f}")
+        print(f"{n:>8} {t_size:>16.3f} {t_size / n * 1e6:>10.1f} {t_check:>17.3f} {t_tau:>17.4f} {peak:>14.1f}")
 
 
 if __name__ == "__main__":

@@ -466,18 +466,21 @@ class PowerModel:
     def peak_w(self, cycle_time_s: float, basis: str) -> float:
         t = float(cycle_time_s)
         if basis == "mechanical":
-            p = pw.total_joint_power_w(self.torques_nm(t) * (self.qd1 / t), self.convention)
-        else:
-            p = pw.pump_shaft_power_w(self.supply_pressure_pa, self.flow1 / t, self.efficiency)
-        return float(np.max(p))
+            return float(np.max(pw.total_joint_power_w(self.torques_nm(t) * (self.qd1 / t), self.convention)))
+        # the pump power is linear in the flow, which scales as 1 / T: its peak is the T = 1 s peak over T
+        return float(pw.pump_shaft_power_w(self.supply_pressure_pa, float(np.max(self.flow1)) / t, self.efficiency))
 
 
-def power_model(design: Design, bores_m, area_rule: str, convention: str | None = None) -> PowerModel:
-    """Build the :class:`PowerModel` of the sizing envelope at T = 1 s."""
+@lru_cache(maxsize=8)
+def _power_shapes(design: Design):
+    """Bore-independent parts of the :class:`PowerModel` of the envelope at T = 1 s (cached per design).
+
+    Per case: gravity torques, inertial torques, the full soil reaction's torques, the tip's speed
+    into the soil, the joint rates and the piston velocities, stacked (cases, N, ...).
+    """
     force = soil_factors(design)["force_N"]
-    rods = design_rods(design)
     s = design.soil
-    st, dy, so, sp, qd1, fl = [], [], [], [], [], []
+    st, dy, so, sp, qd1, vel1 = [], [], [], [], [], []
     for load, case in sized_cases(design):
         start, end = case_endpoints(design, case)
         _, q, qd, qdd = plan(start, end, 1.0, n=design.duty.samples, profile=design.duty.profile)
@@ -491,15 +494,21 @@ def power_model(design: Design, bores_m, area_rule: str, convention: str | None 
             tau_soil = -np.einsum("nij,ni->nj", jt, force * unit)  # the tip force enters as -J^T F (Eqs 6.16-6.18)
         else:
             tau_soil, speed = np.zeros_like(q), np.zeros(len(q))
-        vel = cylinder_jacobians(design, q) * qd
         st.append(tau_s)
         dy.append(tau_1 - tau_s)
         so.append(tau_soil)
         sp.append(speed)
         qd1.append(qd)
-        fl.append(np.abs(cylinder_flows_m3_s(vel, bores_m, rods, area_rule)).sum(axis=1))
-    return PowerModel(np.array(st), np.array(dy), np.array(so), np.array(sp), np.array(qd1), np.array(fl),
-                      design.pump.supply_pressure_pa, design.pump.efficiency, s.engagement_speed_m_s,
+        vel1.append(cylinder_jacobians(design, q) * qd)
+    return tuple(np.array(x) for x in (st, dy, so, sp, qd1, vel1))
+
+
+def power_model(design: Design, bores_m, area_rule: str, convention: str | None = None) -> PowerModel:
+    """Build the :class:`PowerModel` of the sizing envelope at T = 1 s for given bores [m]."""
+    st, dy, so, sp, qd1, vel1 = _power_shapes(design)
+    flow1 = np.abs(cylinder_flows_m3_s(vel1, np.asarray(bores_m, float), design_rods(design), area_rule)).sum(axis=2)
+    return PowerModel(st, dy, so, sp, qd1, flow1, design.pump.supply_pressure_pa, design.pump.efficiency,
+                      design.soil.engagement_speed_m_s,
                       design.sizing.mechanical_power_convention if convention is None else convention)
 
 
@@ -864,8 +873,9 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
                "bores": "sized", "gated": basis_name == gate, "cycle_time_s": t_cycle,
                "peak_power_W": peak, "initial_cycle_time_s": t_init, "peak_power_initial_W": model.peak_w(t_init, basis_name),
                "engine_rated_W": rated, "margin": pw.engine_margin(peak, rated), "minimum_cycle_time_s": t_min,
-               "peak_power_design_bores_W": model_given.peak_w(t_cycle, basis_name),
-               "minimum_cycle_time_design_bores_s": minimum_cycle_time_s(model_given, rated, basis_name),
+               "peak_power_design_bores_W": model_given.peak_w(t_cycle, basis_name) if basis_name == "hydraulic" else peak,
+               "minimum_cycle_time_design_bores_s": (minimum_cycle_time_s(model_given, rated, basis_name)
+                                                     if basis_name == "hydraulic" else t_min),
                "within_rating": peak <= rated}
         power_rows.append(row)
         if peak > rated and basis_name == gate:
