@@ -257,6 +257,11 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
             dia = rm.port_diameter_for_area_m(need) * 1e3
             _attach(row, [(rm.remedy("valves.port_diameter_mm", dia, f"valves.port_diameter_mm = {rm.round_up(dia):g}"),
                            rm.relative_change(dia, 2e3 * design.valves.port_radius_m))])
+        elif not row["passed"]:
+            _attach(row, [(rm.remedy(f"cylinders.{j}.bore_mm", None,
+                                     f"no port passes the flow: a driving load needs more than the supply pressure; "
+                                     f"fix {j}_cylinder_pressure first (cylinders.{j}.bore_mm or pump.supply_pressure_mpa)"),
+                           math.inf)])
         limits.append(row)
 
         # rod buckling under the largest compression, braking included

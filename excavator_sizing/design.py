@@ -461,7 +461,9 @@ def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
         if k not in table:
             if sub.default is REQUIRED:
                 raise DesignError(key, f"missing; give {sub.hint or 'a value'} (see the reference design: excavator-size init)")
-            out[k] = sub.default
+            # a numeric default is given in the key's own unit, like a value in the file: to SI
+            scaled = sub.kind == "float" and isinstance(sub.default, (int, float)) and not isinstance(sub.default, bool)
+            out[k] = sub.default * sub.scale if scaled else sub.default
             continue
         v = table[k]
         if sub.kind in ("float",):

@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 
 SIGNIFICANT = 4
+#: relative changes this close are a tie, as peaks are in the sizing (sizing.TIE_RTOL)
+TIE_RTOL = 1e-9
 
 
 def round_up(value: float, significant: int = SIGNIFICANT) -> float:
@@ -49,9 +51,11 @@ def smallest(candidates: list[tuple[dict, float]]) -> tuple[dict | None, list[di
     rest = [r for r, c in candidates if r["value"] is None or not math.isfinite(c)]
     if not usable:
         return (rest[0] if rest else None), rest[1:]
-    order = sorted(range(len(usable)), key=lambda k: (usable[k][1], k))
-    best = usable[order[0]][0]
-    return best, [usable[k][0] for k in order[1:]] + rest
+    low = min(c for _, c in usable)
+    # changes within TIE_RTOL of the smallest are a tie (rounding noise never decides): the first listed wins
+    best_k = next(k for k, (_, c) in enumerate(usable) if c <= low + TIE_RTOL * max(abs(low), 1e-300))
+    others = sorted((k for k in range(len(usable)) if k != best_k), key=lambda k: (usable[k][1], k))
+    return usable[best_k][0], [usable[k][0] for k in others] + rest
 
 
 def relative_change(new: float, old: float) -> float:

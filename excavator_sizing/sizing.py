@@ -831,7 +831,7 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
                            "characteristic_design_m3_s": valve_characteristic_m3_s(dp_axis, design.valves.port_radius_m, cd, rho)}
         for k in envelope:
             s_k = series[k]
-            neg = (s_k[f"{j}_valve_drop_Pa"] < 0) & (s_k[f"{j}_load_class"] != "overrunning")
+            neg = (s_k[f"{j}_valve_drop_Pa"] < 0) & (s_k[f"{j}_load_class"] == "driving")  # held loads: the relief
             if np.any(neg):
                 flags.append(_flag("undersized", f"the {j} cylinder needs more than the supply pressure", j, k[1], k[0],
                                    s_k["time_s"][np.argmax(neg)]))
