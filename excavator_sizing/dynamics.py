@@ -13,9 +13,18 @@ the moment about the joint of the link's effective force, so the three torques s
 with w_k the link vectors (O_(k-1) -> O_k), h_k the vectors from each link's proximal pin to its
 centre of mass, f_i = M_i (a_Gi + g y) and F the soil force at the tip. Arithmetic runs on blocks
 of samples sized to stay in cache: vectorised, no Python loop over samples.
+
+Beside the vectorised functions lives their scalar fast path for one state at a time (the ODE
+right-hand side of :mod:`excavator_sizing.simulation`, where numpy's per-call overhead on arrays of
+three dominates): :func:`arm_parameters` unpacks a design into plain floats once,
+:func:`mass_matrix_and_bias_scalar` gives M(q) and h(q, qd) and :func:`tip_velocity_scalar` the tip
+velocity.  tests/test_dynamics.py holds them equal to the vectorised functions to 1e-12.
 """
 
 from __future__ import annotations
+
+import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -168,3 +177,115 @@ def tip_jacobian(design, q):
     jx = -np.cumsum(wy[:, ::-1], axis=1)[:, ::-1]
     jy = np.cumsum(wx[:, ::-1], axis=1)[:, ::-1]
     return np.stack([jx, jy], axis=1)
+
+
+# ----------------------------------------------------------------------------- scalar fast path
+
+
+class ArmParameters(NamedTuple):
+    """A design's link parameters as plain floats, for the one-state functions below.
+
+    Centres of mass are given in each link's frame with its origin at the PROXIMAL pin (as in
+    :func:`inverse_dynamics`' internal form: x along proximal -> distal pin).
+    """
+
+    lengths_m: tuple
+    """Pin-to-pin lengths L_O1O2, L_O2O3, L_O3O4 [m]."""
+    com_x_m: tuple
+    """Centre of mass along the link from its proximal pin [m] (L - d cos(sigma))."""
+    com_y_m: tuple
+    """Centre of mass across the link [m] (d sin(sigma))."""
+    masses_kg: tuple
+    """Link masses [kg]."""
+    inertias_kg_m2: tuple
+    """Centroidal inertias [kg m^2]."""
+    gravity_m_s2: float
+    """Gravitational acceleration along -y [m/s^2]."""
+
+
+def arm_parameters(design) -> ArmParameters:
+    """Unpack a design's links once into :class:`ArmParameters` (same conversion as
+    :func:`inverse_dynamics`: Eqs 3.15, 3.22, 3.29 for the centres of mass)."""
+    lengths, gx, gy, m, inertia = _as_params(*link_parameters(design))
+
+    def floats(a):
+        return tuple(float(v) for v in a)
+
+    return ArmParameters(floats(lengths), floats(gx), floats(gy), floats(m), floats(inertia),
+                         float(design.gravity_m_s2))
+
+
+def mass_matrix_and_bias_scalar(arm: ArmParameters, q0, q1, q2, w0, w1, w2, tip=None):
+    """Mass matrix and bias torques at one state, plain floats (Eqs 6.16-6.18).
+
+    The same physics as :func:`mass_matrix` and :func:`bias_torques`, written for one state:
+    M(q) and h(q, qd) of M qdd + h = tau as sums over the links carried by each joint,
+
+        M_kl = sum_(i >= max(k, l)) [J_i + m_i (G_i - O_k).(G_i - O_l)],
+        h_k  = sum_(i >= k) (G_i - O_k) x m_i (a_Gi(qdd = 0) + g y) - (N - O_k) x F_tip.
+
+    Parameters
+    ----------
+    arm : ArmParameters
+        From :func:`arm_parameters`.
+    q0, q1, q2 : float
+        theta2, theta3, theta4 [rad].
+    w0, w1, w2 : float
+        Joint rates [rad/s].
+    tip : (float, float) or None
+        Force the soil applies to the bucket at its tip O4, base frame [N] (Eqs 3.43-3.44).
+
+    Returns
+    -------
+    tuple of 9 floats
+        M00, M01, M02, M11, M12, M22 [kg m^2] and h0, h1, h2 [N m].
+    """
+    (l0, l1, l2), (gx0, gx1, gx2), (gy0, gy1, gy2), (m2, m3, m4), (j2, j3, j4), g = arm
+    p3 = q0 + q1
+    p4 = p3 + q2
+    c2, s2, c3, s3, c4, s4 = math.cos(q0), math.sin(q0), math.cos(p3), math.sin(p3), math.cos(p4), math.sin(p4)
+    cx, cy = l0 * c2, l0 * s2                                        # C (O2)
+    dcx, dcy = l1 * c3, l1 * s3                                      # C -> D
+    ndx, ndy = l2 * c4, l2 * s4                                      # D -> N
+    g2x, g2y = gx0 * c2 - gy0 * s2, gx0 * s2 + gy0 * c2              # A -> G2
+    h3x, h3y = gx1 * c3 - gy1 * s3, gx1 * s3 + gy1 * c3              # C -> G3
+    h4x, h4y = gx2 * c4 - gy2 * s4, gx2 * s4 + gy2 * c4              # D -> G4
+    g3x, g3y = cx + h3x, cy + h3y                                    # A -> G3
+    e4x, e4y = dcx + h4x, dcy + h4y                                  # C -> G4
+    g4x, g4y = cx + e4x, cy + e4y                                    # A -> G4
+    m00 = j2 + j3 + j4 + m2 * (g2x * g2x + g2y * g2y) + m3 * (g3x * g3x + g3y * g3y) + m4 * (g4x * g4x + g4y * g4y)
+    m01 = j3 + j4 + m3 * (g3x * h3x + g3y * h3y) + m4 * (g4x * e4x + g4y * e4y)
+    m02 = j4 + m4 * (g4x * h4x + g4y * h4y)
+    m11 = j3 + j4 + m3 * (h3x * h3x + h3y * h3y) + m4 * (e4x * e4x + e4y * e4y)
+    m12 = j4 + m4 * (e4x * h4x + e4y * h4y)
+    m22 = j4 + m4 * (h4x * h4x + h4y * h4y)
+    # centre-of-mass accelerations with qdd = 0 (centripetal only), plus gravity
+    o2 = w0 * w0
+    o3 = (w0 + w1) ** 2
+    o4 = (w0 + w1 + w2) ** 2
+    acx, acy = -o2 * cx, -o2 * cy
+    adx, ady = acx - o3 * dcx, acy - o3 * dcy
+    f2x, f2y = m2 * (-o2 * g2x), m2 * (-o2 * g2y + g)
+    f3x, f3y = m3 * (acx - o3 * h3x), m3 * (acy - o3 * h3y + g)
+    f4x, f4y = m4 * (adx - o4 * h4x), m4 * (ady - o4 * h4y + g)
+    t4 = h4x * f4y - h4y * f4x
+    t3 = h3x * f3y - h3y * f3x + e4x * f4y - e4y * f4x
+    t2 = g2x * f2y - g2y * f2x + g3x * f3y - g3y * f3x + g4x * f4y - g4y * f4x
+    if tip is not None:
+        fx, fy = tip
+        nx, ny = dcx + ndx, dcy + ndy                                  # C -> N
+        t4 -= ndx * fy - ndy * fx
+        t3 -= nx * fy - ny * fx
+        t2 -= (cx + nx) * fy - (cy + ny) * fx
+    return m00, m01, m02, m11, m12, m22, t2, t3, t4
+
+
+def tip_velocity_scalar(arm: ArmParameters, q0, q1, q2, w0, w1, w2):
+    """Bucket tip velocity [m/s] in the base frame at one state: :func:`tip_jacobian` (r13-r18,
+    Eqs 3.46-3.47) times the joint rates, plain floats."""
+    p2, p3 = q0 + q1, q0 + q1 + q2
+    o1, o2, o3 = w0, w0 + w1, w0 + w1 + w2
+    l0, l1, l2 = arm.lengths_m
+    vx = -(l0 * o1 * math.sin(q0) + l1 * o2 * math.sin(p2) + l2 * o3 * math.sin(p3))
+    vy = l0 * o1 * math.cos(q0) + l1 * o2 * math.cos(p2) + l2 * o3 * math.cos(p3)
+    return vx, vy

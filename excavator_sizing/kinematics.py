@@ -10,9 +10,18 @@ Each cylinder is described by its two pins in the frames of the bodies they sit 
 thesis's trigonometric formulas (Eqs 5.4-5.23) become one vector formula for every cylinder. The
 bucket cylinder drives the four-bar D-L-K-G, solved exactly at every angle (the thesis holds its
 angles epsilon2, epsilon3 constant; they are not).
+
+Beside the vectorised functions lives their scalar fast path for one joint angle at a time (the ODE
+right-hand side of :mod:`excavator_sizing.simulation`): :func:`cylinder_drives` unpacks a design's
+cylinder geometry into plain floats once and :func:`cylinder_length_scalar` gives L_j, r_j = dL_j/dq_j
+and dr_j/dq_j.  tests/test_kinematics.py holds them equal to :func:`cylinder_lengths` and
+:func:`cylinder_jacobians` to 1e-12 (and dr/dq to central differences of the Jacobian).
 """
 
 from __future__ import annotations
+
+import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq
@@ -186,6 +195,97 @@ def transmission_sines(design: Design, q) -> np.ndarray:
     """Sine of the smallest transmission angle of each cylinder's drive, (N, 3)."""
     q = np.atleast_2d(np.asarray(q, float))
     return np.stack([_cylinder(design, j, q[:, i])[2] for i, j in enumerate(JOINTS)], axis=1)
+
+
+# ----------------------------------------------------------------------------- scalar fast path
+
+
+class CylinderDrive(NamedTuple):
+    """One cylinder's drive geometry as plain floats (from :func:`cylinder_drives`).
+
+    ``kind`` "pair": a cylinder across one revolute joint, ``constants`` (a, b, c0) of
+    L^2 = c0 + 2 (a cos(theta) + b sin(theta)) (Eqs 5.4-5.5, 5.10-5.11 in vector form).
+    ``kind`` "fourbar": the bucket cylinder on the four-bar D-L-K-G, ``constants`` (|CD| [m], L pin,
+    G pin (bucket frame), side link [m], coupler [m], assembly side, J pin) in the arm frame
+    (Eqs 5.15-5.23, solved exactly).
+    """
+
+    kind: str
+    constants: tuple
+
+
+def _pair_constants(fixed, moving, pivot):
+    """(a, b, c0) of L^2 = c0 + 2 (a cos(theta) + b sin(theta)) for a cylinder across one joint."""
+    wx, wy = pivot[0] - fixed[0], pivot[1] - fixed[1]
+    sx, sy = moving
+    return wx * sx + wy * sy, wy * sx - wx * sy, wx * wx + wy * wy + sx * sx + sy * sy
+
+
+def cylinder_drives(design: Design) -> tuple:
+    """The three cylinders' drive geometry (boom, arm, bucket) for :func:`cylinder_length_scalar`."""
+    out = []
+    for name in JOINTS:
+        cyl = getattr(design.cylinders, name)
+        if "linkage" in (cyl.barrel_pin.body, cyl.rod_pin.body):
+            arm_pin = cyl.barrel_pin if cyl.barrel_pin.body == "arm" else cyl.rod_pin
+            lk = design.linkage
+            out.append(CylinderDrive("fourbar", (
+                float(design.links.arm.length_m), tuple(float(v) for v in lk.arm_pin_m),
+                tuple(float(v) for v in lk.bucket_pin_m), float(lk.side_link_m), float(lk.coupler_m),
+                fourbar_branch(design), (float(arm_pin.x_m), float(arm_pin.y_m)))))
+            continue
+        prox = PROXIMAL[name]
+        fixed, moving = (cyl.barrel_pin, cyl.rod_pin) if cyl.barrel_pin.body == prox else (cyl.rod_pin, cyl.barrel_pin)
+        pivot = pivot_in_proximal(design, name)
+        out.append(CylinderDrive("pair", tuple(float(v) for v in _pair_constants(
+            (fixed.x_m, fixed.y_m), (moving.x_m, moving.y_m), (float(pivot[0]), float(pivot[1]))))))
+    return tuple(out)
+
+
+def cylinder_length_scalar(drive: CylinderDrive, theta: float):
+    """Pin-to-pin length L [m], r = dL/dtheta [m/rad] (r19-r21, Eqs 5.8, 5.14, 5.23) and dr/dtheta
+    [m/rad^2] of one cylinder at joint angle ``theta`` [rad], plain floats.
+
+    The same geometry as :func:`cylinder_lengths` / :func:`cylinder_jacobians`; dr/dtheta (which the
+    vectorised functions do not give) is analytic, for the bucket through the exact four-bar
+    velocity and acceleration analysis.
+    """
+    if drive.kind == "pair":
+        a, b, c0 = drive.constants
+        c, s = math.cos(theta), math.sin(theta)
+        acbs = a * c + b * s
+        length = math.sqrt(c0 + 2.0 * acbs)
+        r = (b * c - a * s) / length
+        return length, r, (-acbs - r * r) / length
+    arm_length, (lx, ly), (gx, gy), side_link, coupler, side, (jx, jy) = drive.constants
+    c, s = math.cos(theta), math.sin(theta)
+    rgx, rgy = c * gx - s * gy, s * gx + c * gy          # D -> G, arm frame
+    gpx, gpy = arm_length + rgx, rgy                     # G
+    ex, ey = gpx - lx, gpy - ly                          # L -> G
+    dist = math.hypot(ex, ey)
+    along = (side_link * side_link - coupler * coupler + dist * dist) / (2.0 * dist)
+    half = math.sqrt(max(side_link * side_link - along * along, 0.0))
+    ux, uy = ex / dist, ey / dist
+    kx = lx + along * ux - side * half * uy               # K (Eqs 5.15-5.19, solved exactly)
+    ky = ly + along * uy + side * half * ux
+    klx, kly = kx - lx, ky - ly
+    kgx, kgy = kx - gpx, ky - gpy
+    num = rgx * kgy - rgy * kgx
+    den = klx * kgy - kly * kgx
+    omega = num / den                                    # angular rate of L-K per unit theta
+    dkx, dky = -omega * kly, omega * klx                 # dK/dtheta
+    # d/dtheta of num and den: dG = perp(rg), d(K - G) = dK - perp(rg), d(K - L) = dK
+    dkgx, dkgy = dkx + rgy, dky - rgx
+    dnum = (-rgy) * kgy - rgx * kgx + (rgx * dkgy - rgy * dkgx)
+    dden = (dkx * kgy - dky * kgx) + (klx * dkgy - kly * dkgx)
+    domega = (dnum * den - num * dden) / (den * den)
+    ddkx = -domega * kly - omega * omega * klx           # d2K/dtheta2
+    ddky = domega * klx - omega * omega * kly
+    cx, cy = kx - jx, ky - jy                            # J -> K: the bucket cylinder
+    length = math.hypot(cx, cy)
+    r = (cx * dkx + cy * dky) / length
+    dr = (dkx * dkx + dky * dky + cx * ddkx + cy * ddky - r * r) / length
+    return length, r, dr
 
 
 # ----------------------------------------------------------------------------- joint ranges

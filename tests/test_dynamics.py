@@ -769,3 +769,91 @@ def test_bundled_design_is_thesis_tables():
     for name in ("l", "d", "s", "m", "J"):
         np.testing.assert_allclose(getattr(p, name), getattr(THESIS, name), rtol=1e-12, err_msg=name)
     assert p.g == pytest.approx(9.81, rel=1e-12)
+
+
+# --------------------------------------------------------------------------------------------
+# scalar fast path (one state at a time, used by the simulation's right-hand side)
+# --------------------------------------------------------------------------------------------
+RTOL_SCALAR = 1e-12  # the same equations in plain floats; round-off is ~1e-15 of the term size
+
+
+def _arm(p: Params):
+    """ArmParameters of p, centres of mass moved to the proximal pin as the module docstring states:
+    G = (l - d cos(sigma), d sin(sigma)) in a link frame with its origin at the proximal pin."""
+    from excavator_sizing.dynamics import ArmParameters
+
+    return ArmParameters(tuple(p.l), tuple(p.l - p.d * np.cos(p.s)), tuple(p.d * np.sin(p.s)), tuple(p.m),
+                         tuple(p.J), p.g)
+
+
+def _scalar_states(p, q, qd, F):
+    from excavator_sizing.dynamics import mass_matrix_and_bias_scalar
+
+    arm = _arm(p)
+    out = [mass_matrix_and_bias_scalar(arm, *q[i], *qd[i], None if F is None else tuple(F[i])) for i in range(len(q))]
+    out = np.array(out)
+    m = out[:, [0, 1, 2, 1, 3, 4, 2, 4, 5]].reshape(-1, 3, 3)
+    return m, out[:, 6:]
+
+
+@pytest.mark.parametrize("with_force", [False, True], ids=["free", "tip-force"])
+def test_scalar_mass_matrix_and_bias_equal_vectorised(with_force):
+    """mass_matrix_and_bias_scalar (M, h of one state) equals the vectorised inverse dynamics to
+    1e-12: M column j = tau(qdd = e_j) with g = 0, qd = 0; h = tau(q, qd, qdd = 0) with gravity and
+    the tip force. Errors relative to max|M| and to the per-state term bound S. Also M against the
+    polarised kinetic energy of this file (independent, 1e-9 as everywhere)."""
+    rng = np.random.default_rng(90)
+    for p in [THESIS] + [random_params(rng) for _ in range(5)]:
+        q, qd, qdd, F = random_states(rng, 200, with_force)
+        mass, bias = _scalar_states(p, q, qd, F)
+        p0 = Params(p.l, p.d, p.s, p.m, p.J, 0.0)
+        zero = np.zeros_like(q)
+        for j in range(3):
+            e = np.zeros_like(q)
+            e[:, j] = 1.0
+            col = module_tau(p0, q, zero, e)
+            assert np.max(np.abs(mass[:, :, j] - col)) <= RTOL_SCALAR * np.max(np.abs(col))
+        ref_bias = module_tau(p, q, qd, zero, F)
+        err = np.max(np.abs(bias - ref_bias), axis=1) / torque_scale(p, qd, zero, F)
+        assert err.max() <= RTOL_SCALAR, err.max()
+        ref_mass = mass_matrix(p0, q)
+        assert np.max(np.abs(mass - ref_mass)) <= RTOL_EXACT * np.max(np.abs(ref_mass))
+        # and the full equation of motion: M qdd + h = tau (RNEA of the module, independent sum)
+        assert_close(np.einsum("nij,nj->ni", mass, qdd) + bias, module_tau(p, q, qd, qdd, F),
+                     torque_scale(p, qd, qdd, F), RTOL_EXACT, "M qdd + h")
+
+
+def test_scalar_tip_velocity_equals_thesis_r13_r18():
+    """tip_velocity_scalar equals the thesis's tip Jacobian (Eqs 3.46-3.47, written in this file)
+    times the joint rates, to 1e-12 of sum(l) * sum|qd|."""
+    from excavator_sizing.dynamics import tip_velocity_scalar
+
+    rng = np.random.default_rng(91)
+    for p in [THESIS] + [random_params(rng) for _ in range(3)]:
+        q, qd, _, _ = random_states(rng, 100, False)
+        got = np.array([tip_velocity_scalar(_arm(p), *q[i], *qd[i]) for i in range(len(q))])
+        ref = np.einsum("nij,nj->ni", tip_jacobian_thesis(p, q), qd)
+        scale = p.l.sum() * np.abs(qd).sum(axis=1)
+        assert np.max(np.abs(got - ref).max(axis=1) / scale) <= RTOL_SCALAR
+
+
+def test_scalar_arm_parameters_of_the_design():
+    """arm_parameters(design) + the scalar path equal the design wrappers mass_matrix / bias_torques /
+    tip_jacobian on the bundled design to 1e-12."""
+    import excavator_sizing as es
+    from excavator_sizing import dynamics
+
+    design = es.load_design()
+    arm = dynamics.arm_parameters(design)
+    rng = np.random.default_rng(92)
+    q, qd, _, F = random_states(rng, 100, True)
+    ref_m = dynamics.mass_matrix(design, q)
+    ref_h = dynamics.bias_torques(design, q, qd, F)
+    ref_v = np.einsum("nij,nj->ni", dynamics.tip_jacobian(design, q), qd)
+    for i in range(len(q)):
+        m00, m01, m02, m11, m12, m22, *h = dynamics.mass_matrix_and_bias_scalar(arm, *q[i], *qd[i], tuple(F[i]))
+        mass = np.array([[m00, m01, m02], [m01, m11, m12], [m02, m12, m22]])
+        assert np.max(np.abs(mass - ref_m[i])) <= RTOL_SCALAR * np.max(np.abs(ref_m[i]))
+        assert np.max(np.abs(np.array(h) - ref_h[i])) <= RTOL_SCALAR * np.max(np.abs(ref_h[i]))
+        v = dynamics.tip_velocity_scalar(arm, *q[i], *qd[i])
+        assert np.max(np.abs(np.array(v) - ref_v[i])) <= RTOL_SCALAR * np.max(np.abs(ref_v[i]))

@@ -493,3 +493,50 @@ def test_bucket_linkage_pins_table_6_2(poses):
     np.testing.assert_allclose(ccw_angle(D - L, J - L), NU1 * DEG, atol=1e-12)  # J on the linkage side
     # beta5 = <JDL: the file's layout gives 3.2975 deg, the thesis prints 3.295
     np.testing.assert_allclose(np.degrees(unsigned_angle(J - D, L - D)), BETA5, atol=0.005)
+
+
+# --------------------------------------------------------------------------------------------
+# scalar fast path (one joint angle at a time, used by the simulation's right-hand side)
+# --------------------------------------------------------------------------------------------
+def _scalar(drives, q):
+    return np.array([[kin.cylinder_length_scalar(drives[j], float(qi[j])) for j in range(3)] for qi in q])
+
+
+def _check_scalar_against_vectorised(design, q):
+    """L and r to 1e-12 (relative to max |L|, max |r|) of cylinder_lengths / cylinder_jacobians; dr/dq
+    to central differences of cylinder_jacobians (step FD_STEP: truncation and round-off ~1e-10
+    m/rad^2, against |dr/dq| ~ 0.1-1 m/rad^2: 1e-6 relative or 1e-8 absolute has a wide margin)."""
+    drives = kin.cylinder_drives(design)
+    got = _scalar(drives, q)
+    lengths = kin.cylinder_lengths(design, q)
+    jac = kin.cylinder_jacobians(design, q)
+    assert np.max(np.abs(got[:, :, 0] - lengths)) <= 1e-12 * np.max(np.abs(lengths))
+    assert np.max(np.abs(got[:, :, 1] - jac)) <= 1e-12 * np.max(np.abs(jac))
+    fd = np.empty_like(jac)
+    for j in range(3):
+        qp, qm = q.copy(), q.copy()
+        qp[:, j] += FD_STEP
+        qm[:, j] -= FD_STEP
+        fd[:, j] = (kin.cylinder_jacobians(design, qp)[:, j] - kin.cylinder_jacobians(design, qm)[:, j]) / (2 * FD_STEP)
+    np.testing.assert_allclose(got[:, :, 2], fd, rtol=1e-6, atol=1e-8)
+    return drives
+
+
+def test_scalar_cylinder_path_equals_vectorised(design, ranges):
+    """cylinder_length_scalar over random poses and a sweep of every range including its ends
+    (the bucket through the exact four-bar, boom and arm as pin pairs)."""
+    q = np.concatenate([random_q(ranges, 300, seed=11), sweep(ranges, 101)])
+    drives = _check_scalar_against_vectorised(design, q)
+    assert [d.kind for d in drives] == ["pair", "pair", "fourbar"]
+
+
+def test_scalar_cylinder_path_for_a_bucket_cylinder_on_the_bucket(design):
+    """A bucket cylinder pinned straight to the bucket (no four-bar) is a pin pair across joint D."""
+    import dataclasses
+
+    cyl = design.cylinders.bucket
+    moved = dataclasses.replace(cyl, rod_pin=dataclasses.replace(cyl.barrel_pin, body="bucket", x_m=0.05, y_m=0.12))
+    direct = dataclasses.replace(design, cylinders=dataclasses.replace(design.cylinders, bucket=moved))
+    q = np.stack([np.full(200, 0.5), np.full(200, -1.5), np.linspace(-2.5, 0.5, 200)], axis=1)
+    drives = _check_scalar_against_vectorised(direct, q)
+    assert drives[2].kind == "pair"

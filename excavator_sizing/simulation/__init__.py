@@ -31,7 +31,7 @@ from excavator_sizing.simulation.circuits import (  # noqa: F401 (private names 
 from excavator_sizing.simulation.formulations import (
     FORMULATIONS, PAD_DAMPING_RATIO, PAD_FREQUENCY_HZ, _MassMatrixSystem, _PadSystem)
 from excavator_sizing.simulation.model import (
-    ExcavatorModel, _Hydraulics, _pin_pair_constants, _solve_sym3, critical_end_stop_damping,
+    ExcavatorModel, _Hydraulics, _solve_sym3, critical_end_stop_damping,
     excavator_hydraulics, excavator_supply, reflected_link_inertia_kg, retracted_start_pose,
     static_holding_pressures)
 from excavator_sizing.simulation.results import (

@@ -15,6 +15,8 @@ import numpy as np
 from scipy.sparse import lil_matrix
 
 from excavator_sizing import kinematics
+from excavator_sizing.dynamics import mass_matrix_and_bias_scalar, tip_velocity_scalar
+from excavator_sizing.kinematics import cylinder_length_scalar
 from excavator_sizing.simulation.model import ExcavatorModel, _Hydraulics, _solve_sym3
 
 FORMULATIONS = ("mass-matrix", "pads")
@@ -106,9 +108,10 @@ class _MassMatrixSystem:
         model = self.model
         vals = y.tolist()
         q0, q1, q2, w0, w1, w2 = vals[:6]
-        l0, r0, d0 = model.cylinder(0, q0)
-        l1, r1, d1 = model.cylinder(1, q1)
-        l2, r2, d2 = model.cylinder(2, q2)
+        drive = model.drives
+        l0, r0, d0 = cylinder_length_scalar(drive[0], q0)
+        l1, r1, d1 = cylinder_length_scalar(drive[1], q1)
+        l2, r2, d2 = cylinder_length_scalar(drive[2], q2)
         c = model.closed_m
         x = (l0 - c[0], l1 - c[1], l2 - c[2])
         v = (r0 * w0, r1 * w1, r2 * w2)
@@ -116,8 +119,9 @@ class _MassMatrixSystem:
         dpa, dpb, (f0, f1, f2), drawn = self.hyd.scalar(x, v, vals[6:9], vals[9:12], ps, fractions)
         if drawn_only:
             return drawn
-        tip = model.tip_force(q0 + q1 + q2, *model.tip_velocity(q0, q1, q2, w0, w1, w2)) if self.soil else None
-        m00, m01, m02, m11, m12, m22, h0, h1, h2 = model.mass_bias(q0, q1, q2, w0, w1, w2, tip)
+        tip = (model.tip_force(q0 + q1 + q2, *tip_velocity_scalar(model.arm, q0, q1, q2, w0, w1, w2))
+               if self.soil else None)
+        m00, m01, m02, m11, m12, m22, h0, h1, h2 = mass_matrix_and_bias_scalar(model.arm, q0, q1, q2, w0, w1, w2, tip)
         mp0, mp1, mp2 = model.piston_mass_kg
         # piston-and-rod masses reflected through the Jacobians: kinetic energy m_p (r_j qd_j)^2 / 2
         # adds m_p r_j^2 to M_jj and m_p r_j (dr_j/dq_j) qd_j^2 to h_j (Lagrange's equations).

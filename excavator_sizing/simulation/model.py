@@ -1,8 +1,10 @@
 """The coupled machine model of the simulation: arm mechanics and the design's hydraulic bank.
 
-Holds :class:`ExcavatorModel`, the per-state (scalar) mechanics of the boom-arm-bucket chain used
-inside the ODE right-hand side (mass matrix and bias torques, Eqs 6.16-6.18; cylinder lengths and
-Jacobians r19-r21, Eqs 5.8, 5.14, 5.23; soil reaction at the tip, Eqs 3.41-3.44), the hydraulic
+Holds :class:`ExcavatorModel`, the boom-arm-bucket chain of a design prepared for the ODE
+right-hand side: its mechanics are the dynamics and kinematics modules' (mass matrix and bias
+torques, Eqs 6.16-6.18, :mod:`excavator_sizing.dynamics`; cylinder lengths and Jacobians r19-r21,
+Eqs 5.8, 5.14, 5.23, :mod:`excavator_sizing.kinematics`, through their scalar fast paths), plus the
+simulation's one soil law at the tip (Eqs 3.41-3.44, made resistive); the hydraulic
 side of the design (:func:`excavator_hydraulics`, :func:`excavator_supply` and the per-state
 evaluator :class:`_Hydraulics`, thesis Chapter 4) and the start-state helpers of thesis Chapter 7
 (:func:`retracted_start_pose`, :func:`static_holding_pressures`, end-stop damping).
@@ -25,27 +27,16 @@ from excavator_sizing.simulation.circuits import (
 from excavator_sizing.simulation.results import JOINT_NAMES
 
 
-def _pin_pair_constants(fixed, moving, pivot):
-    """(a, b, c0) of L^2 = c0 + 2 (a cos(theta) + b sin(theta)) for a cylinder across one joint."""
-    wx, wy = pivot[0] - fixed[0], pivot[1] - fixed[1]
-    sx, sy = moving
-    return wx * sx + wy * sy, wy * sx - wx * sy, wx * wx + wy * wy + sx * sx + sy * sy
-
-
 class ExcavatorModel:
-    """Fast single-state (scalar math) kinematics and rigid-body dynamics of a design.
+    """The arm of a design prepared for the simulation's right-hand side, one state at a time.
 
-    Everything here is a plain-float re-statement of :mod:`excavator_sizing.kinematics` and
-    :mod:`excavator_sizing.dynamics` for one state at a time (the ODE right-hand side), tested
-    against them: :meth:`mass_bias` gives M(q) and h(q, qd) of M qdd + h = tau (Eqs 6.16-6.18)
-    as sums over the links carried by each joint,
-
-        M_kl = sum_(i >= max(k, l)) [J_i + m_i (G_i - O_k).(G_i - O_l)],
-        h_k  = sum_(i >= k) (G_i - O_k) x m_i (a_Gi(qdd = 0) + g y) - (N - O_k) x F_tip,
-
-    and :meth:`cylinder` gives each cylinder's pin-to-pin length L_j(q_j), its Jacobian
-    r_j = dL_j/dq_j (r19-r21, Eqs 5.8, 5.14, 5.23) and dr_j/dq_j, all analytic (the bucket's through
-    the exact four-bar velocity and acceleration analysis).
+    A thin holder: the mechanics are those of :mod:`excavator_sizing.dynamics` and
+    :mod:`excavator_sizing.kinematics`, through their scalar fast paths (tested equal to the
+    vectorised functions there): :meth:`mass_bias` gives M(q) and h(q, qd) of M qdd + h = tau
+    (Eqs 6.16-6.18, :func:`dynamics.mass_matrix_and_bias_scalar`), :meth:`cylinder` each cylinder's
+    pin-to-pin length L_j(q_j), its Jacobian r_j = dL_j/dq_j (r19-r21) and dr_j/dq_j
+    (:func:`kinematics.cylinder_length_scalar`), :meth:`tip_velocity` the tip velocity
+    (r13-r18).  :meth:`tip_force` is the simulation's one soil law (Eqs 3.41-3.44, made resistive).
 
     Parameters
     ----------
@@ -54,35 +45,25 @@ class ExcavatorModel:
     """
 
     def __init__(self, design):
-        lengths, com_distal, com_angle, masses, inertias = dynamics.link_parameters(design)
         self.design = design
-        self.lengths = tuple(float(v) for v in lengths)
-        self.com_x = tuple(float(v) for v in lengths - com_distal * np.cos(com_angle))
-        self.com_y = tuple(float(v) for v in com_distal * np.sin(com_angle))
-        self.masses = tuple(float(v) for v in masses)
-        self.inertias = tuple(float(v) for v in inertias)
-        self.gravity = float(design.gravity_m_s2)
+        self.arm = dynamics.arm_parameters(design)
+        self.lengths, self.com_x, self.com_y, self.masses, self.inertias, self.gravity = self.arm
+        self.drives = kinematics.cylinder_drives(design)
         cylinders = tuple(design.cylinders)
         self.closed_m = tuple(c.closed_length_m for c in cylinders)
         self.stroke_m = tuple(c.stroke_m for c in cylinders)
         self.piston_mass_kg = tuple(c.piston_rod_mass_kg for c in cylinders)
-        self._kind = []
-        self._pins = []  # per cylinder: (proximal body, fixed pin, distal body, moving pin) in body frames
+        # per cylinder across one joint: (fixed body, fixed pin, moving body, moving pin) in body
+        # frames, for the pads formulation; None for the bucket cylinder on the four-bar
+        self._pins = []
         for j, name in enumerate(JOINT_NAMES):
             cyl = cylinders[j]
-            prox = kinematics.PROXIMAL[name]
-            if "linkage" in (cyl.barrel_pin.body, cyl.rod_pin.body):
-                arm_pin = cyl.barrel_pin if cyl.barrel_pin.body == "arm" else cyl.rod_pin
-                lk = design.linkage
-                self._fourbar = (float(design.links.arm.length_m), lk.arm_pin_m, lk.bucket_pin_m, lk.side_link_m,
-                                 lk.coupler_m, kinematics.fourbar_branch(design), (arm_pin.x_m, arm_pin.y_m))
-                self._kind.append(("fourbar", None))
+            if self.drives[j].kind == "fourbar":
                 self._pins.append(None)
                 continue
+            prox = kinematics.PROXIMAL[name]
             fixed, moving = (cyl.barrel_pin, cyl.rod_pin) if cyl.barrel_pin.body == prox else (cyl.rod_pin,
                                                                                                  cyl.barrel_pin)
-            pivot = kinematics.pivot_in_proximal(design, name)
-            self._kind.append(("pair", _pin_pair_constants((fixed.x_m, fixed.y_m), (moving.x_m, moving.y_m), pivot)))
             self._pins.append((fixed.body, (fixed.x_m, fixed.y_m), moving.body, (moving.x_m, moving.y_m)))
         force = float(soil_model.soil_factors(design)["force_N"])
         sigma, theta_b = design.soil.soil_tool_friction_rad, design.soil.edge_angle_rad
@@ -91,7 +72,6 @@ class ExcavatorModel:
         self.tip_force_bucket_frame_n = (-tangential * math.cos(theta_b) + normal * math.sin(theta_b),
                                          -tangential * math.sin(theta_b) - normal * math.cos(theta_b))
 
-    # ------------------------------------------------------------------ kinematics
     #: tip speed [m/s] into the soil over which the soil reaction builds up from 0 to its full value
     SOIL_ENGAGEMENT_SPEED_M_S = 5.0e-3
 
@@ -102,7 +82,7 @@ class ExcavatorModel:
         must never drive the machine: it acts only while the tip moves against it, building up
         smoothly (smoothstep) over :attr:`SOIL_ENGAGEMENT_SPEED_M_S` of tip speed into the soil,
         like a rigid-plastic soil; at rest or moving away it is zero. So its power F . v is never
-        positive.
+        positive.  This method is the only place the simulation evaluates the soil force.
         """
         fx4, fy4 = self.tip_force_bucket_frame_n
         c, s = math.cos(phi4), math.sin(phi4)
@@ -116,127 +96,21 @@ class ExcavatorModel:
 
     def tip_velocity(self, q0, q1, q2, w0, w1, w2):
         """Bucket tip velocity [m/s] in the base frame (Eqs 3.46-3.47: r13-r18 times the joint rates)."""
-        p2, p3 = q0 + q1, q0 + q1 + q2
-        o1, o2, o3 = w0, w0 + w1, w0 + w1 + w2
-        l0, l1, l2 = self.lengths
-        vx = -(l0 * o1 * math.sin(q0) + l1 * o2 * math.sin(p2) + l2 * o3 * math.sin(p3))
-        vy = l0 * o1 * math.cos(q0) + l1 * o2 * math.cos(p2) + l2 * o3 * math.cos(p3)
-        return vx, vy
+        return dynamics.tip_velocity_scalar(self.arm, q0, q1, q2, w0, w1, w2)
 
     def cylinder(self, j, theta):
         """(L_j [m], r_j = dL_j/dtheta [m/rad], dr_j/dtheta [m/rad^2]) of cylinder j at joint angle theta."""
-        kind, const = self._kind[j]
-        if kind == "pair":
-            a, b, c0 = const
-            c, s = math.cos(theta), math.sin(theta)
-            acbs = a * c + b * s
-            length = math.sqrt(c0 + 2.0 * acbs)
-            r = (b * c - a * s) / length
-            return length, r, (-acbs - r * r) / length
-        return self._fourbar_cylinder(theta)
+        return kinematics.cylinder_length_scalar(self.drives[j], theta)
 
-    def _fourbar_cylinder(self, theta):
-        arm_length, (lx, ly), (gx, gy), side_link, coupler, side, (jx, jy) = self._fourbar
-        c, s = math.cos(theta), math.sin(theta)
-        rgx, rgy = c * gx - s * gy, s * gx + c * gy          # D -> G, arm frame
-        gpx, gpy = arm_length + rgx, rgy                     # G
-        ex, ey = gpx - lx, gpy - ly                          # L -> G
-        dist = math.hypot(ex, ey)
-        along = (side_link * side_link - coupler * coupler + dist * dist) / (2.0 * dist)
-        half = math.sqrt(max(side_link * side_link - along * along, 0.0))
-        ux, uy = ex / dist, ey / dist
-        kx = lx + along * ux - side * half * uy               # K (Eqs 5.15-5.19, solved exactly)
-        ky = ly + along * uy + side * half * ux
-        klx, kly = kx - lx, ky - ly
-        kgx, kgy = kx - gpx, ky - gpy
-        num = rgx * kgy - rgy * kgx
-        den = klx * kgy - kly * kgx
-        omega = num / den                                    # angular rate of L-K per unit theta
-        dkx, dky = -omega * kly, omega * klx                 # dK/dtheta
-        # d/dtheta of num and den: dG = perp(rg), d(K - G) = dK - perp(rg), d(K - L) = dK
-        dkgx, dkgy = dkx + rgy, dky - rgx
-        dnum = (-rgy) * kgy - rgx * kgx + (rgx * dkgy - rgy * dkgx)
-        dden = (dkx * kgy - dky * kgx) + (klx * dkgy - kly * dkgx)
-        domega = (dnum * den - num * dden) / (den * den)
-        ddkx = -domega * kly - omega * omega * klx           # d2K/dtheta2
-        ddky = domega * klx - omega * omega * kly
-        cx, cy = kx - jx, ky - jy                            # J -> K: the bucket cylinder
-        length = math.hypot(cx, cy)
-        r = (cx * dkx + cy * dky) / length
-        dr = (dkx * dkx + dky * dky + cx * ddkx + cy * ddky - r * r) / length
-        return length, r, dr
-
-    # ------------------------------------------------------------------ dynamics
     def mass_bias(self, q0, q1, q2, w0, w1, w2, tip=None):
-        """Mass matrix and bias torques at one state.
-
-        Parameters
-        ----------
-        q0, q1, q2 : float
-            theta2, theta3, theta4 [rad].
-        w0, w1, w2 : float
-            Joint rates [rad/s].
-        tip : (float, float) or None
-            Soil force on the bucket tip, base frame [N].
+        """Mass matrix and bias torques at one state (:func:`dynamics.mass_matrix_and_bias_scalar`).
 
         Returns
         -------
         tuple of 9 floats
             M00, M01, M02, M11, M12, M22 [kg m^2] and h0, h1, h2 [N m].
         """
-        l0, l1, l2 = self.lengths
-        gx0, gx1, gx2 = self.com_x
-        gy0, gy1, gy2 = self.com_y
-        m2, m3, m4 = self.masses
-        j2, j3, j4 = self.inertias
-        g = self.gravity
-        p3 = q0 + q1
-        p4 = p3 + q2
-        c2, s2, c3, s3, c4, s4 = math.cos(q0), math.sin(q0), math.cos(p3), math.sin(p3), math.cos(p4), math.sin(p4)
-        cx, cy = l0 * c2, l0 * s2                                        # C (O2)
-        dcx, dcy = l1 * c3, l1 * s3                                      # C -> D
-        ndx, ndy = l2 * c4, l2 * s4                                      # D -> N
-        g2x, g2y = gx0 * c2 - gy0 * s2, gx0 * s2 + gy0 * c2              # A -> G2
-        h3x, h3y = gx1 * c3 - gy1 * s3, gx1 * s3 + gy1 * c3              # C -> G3
-        h4x, h4y = gx2 * c4 - gy2 * s4, gx2 * s4 + gy2 * c4              # D -> G4
-        g3x, g3y = cx + h3x, cy + h3y                                    # A -> G3
-        e4x, e4y = dcx + h4x, dcy + h4y                                  # C -> G4
-        g4x, g4y = cx + e4x, cy + e4y                                    # A -> G4
-        m00 = j2 + j3 + j4 + m2 * (g2x * g2x + g2y * g2y) + m3 * (g3x * g3x + g3y * g3y) + m4 * (g4x * g4x + g4y * g4y)
-        m01 = j3 + j4 + m3 * (g3x * h3x + g3y * h3y) + m4 * (g4x * e4x + g4y * e4y)
-        m02 = j4 + m4 * (g4x * h4x + g4y * h4y)
-        m11 = j3 + j4 + m3 * (h3x * h3x + h3y * h3y) + m4 * (e4x * e4x + e4y * e4y)
-        m12 = j4 + m4 * (e4x * h4x + e4y * h4y)
-        m22 = j4 + m4 * (h4x * h4x + h4y * h4y)
-        # centre-of-mass accelerations with qdd = 0 (centripetal only), plus gravity
-        o2 = w0 * w0
-        o3 = (w0 + w1) ** 2
-        o4 = (w0 + w1 + w2) ** 2
-        acx, acy = -o2 * cx, -o2 * cy
-        adx, ady = acx - o3 * dcx, acy - o3 * dcy
-        f2x, f2y = m2 * (-o2 * g2x), m2 * (-o2 * g2y + g)
-        f3x, f3y = m3 * (acx - o3 * h3x), m3 * (acy - o3 * h3y + g)
-        f4x, f4y = m4 * (adx - o4 * h4x), m4 * (ady - o4 * h4y + g)
-        t4 = h4x * f4y - h4y * f4x
-        t3 = h3x * f3y - h3y * f3x + e4x * f4y - e4y * f4x
-        t2 = g2x * f2y - g2y * f2x + g3x * f3y - g3y * f3x + g4x * f4y - g4y * f4x
-        if tip is not None:
-            fx, fy = tip
-            nx, ny = dcx + ndx, dcy + ndy                                  # C -> N
-            t4 -= ndx * fy - ndy * fx
-            t3 -= nx * fy - ny * fx
-            t2 -= (cx + nx) * fy - (cy + ny) * fx
-        return m00, m01, m02, m11, m12, m22, t2, t3, t4
-
-    def potential_energy_j(self, q0, q1, q2):
-        """Gravitational potential energy of the links [J] (datum y = 0 at the boom foot pin)."""
-        l0, l1, _ = self.lengths
-        p3, p4 = q0 + q1, q0 + q1 + q2
-        y2 = self.com_x[0] * math.sin(q0) + self.com_y[0] * math.cos(q0)
-        y3 = l0 * math.sin(q0) + self.com_x[1] * math.sin(p3) + self.com_y[1] * math.cos(p3)
-        y4 = l0 * math.sin(q0) + l1 * math.sin(p3) + self.com_x[2] * math.sin(p4) + self.com_y[2] * math.cos(p4)
-        m2, m3, m4 = self.masses
-        return self.gravity * (m2 * y2 + m3 * y3 + m4 * y4)
+        return dynamics.mass_matrix_and_bias_scalar(self.arm, q0, q1, q2, w0, w1, w2, tip)
 
 
 def _solve_sym3(m00, m01, m02, m11, m12, m22, b0, b1, b2):
