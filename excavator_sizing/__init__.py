@@ -13,7 +13,7 @@ Nothing here imports matplotlib or pandas: those load only with the report.
 
 __version__ = "0.1.0"
 
-from .design import Design, DesignError, load_design  # noqa: E402
+from .design import Design, DesignError  # noqa: E402
 from .dynamics import bias_torques, inverse_dynamics, joint_torques, mass_matrix, tip_jacobian, tip_position  # noqa: E402
 from .kinematics import (  # noqa: E402
     cylinder_jacobians,
@@ -35,6 +35,7 @@ from .sizing import (  # noqa: E402
 from .soil import design_tip_force as tip_force_components  # noqa: E402
 from .soil import soil_factors  # noqa: E402
 from .trajectory import plan_trajectory  # noqa: E402
+from .validation import load_design  # noqa: E402
 
 __all__ = [
     "MOTION_CASES", "SizingError", "case_endpoints", "case_timeseries", "check_design", "size_design",

@@ -1,8 +1,13 @@
 """The design file: TOML in, frozen dataclasses out, SI units inside.
 
-The file is read once, at the edge, by :func:`load_design`. Every key carries its unit in its name
-(``length_mm``, ``pressure_mpa``); the loader converts to SI and validates. Any problem raises one
-:class:`DesignError` whose message names the dotted key and says what would fix it.
+The file is read once, at the edge, by :func:`excavator_sizing.load_design`
+(:func:`excavator_sizing.validation.load_design`): this module parses it (:func:`parse_design`),
+converts to SI and checks every key on its own and against the others; the checks that need the
+arm's kinematics or the soil model (joint ranges, linkage closure, dead points, the wedge force)
+are one layer up, in :mod:`excavator_sizing.validation`, so the imports run one way
+(design <- kinematics, soil <- validation).  Every key carries its unit in its name
+(``length_mm``, ``pressure_mpa``).  Any problem raises one :class:`DesignError` whose message
+names the dotted key and says what would fix it.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 REFERENCE_DESIGN = DATA_DIR / "designs" / "jkuat-backhoe.toml"
@@ -618,46 +623,14 @@ def _build(raw: dict, source: str, digest: str) -> Design:
                       rod_elastic_modulus_pa=si["rod_elastic_modulus_gpa"], power_basis=si["power_basis"]),
         source=source, sha256=digest, raw=raw,
     )
-    return _check_geometry(design)
+    return design
 
 
-def _check_geometry(design: Design) -> Design:
-    """Geometry that cannot close: linkage triangles, reach, ranges (imported late: kinematics needs Design).
+def parse_design(path: str | Path | None = None, overrides=None) -> Design:
+    """Read, convert and check a design file, without the checks that need kinematics.
 
-    Returns the design with its joint ranges computed once and stored.
-    """
-    import dataclasses
-
-    from . import kinematics
-
-    kinematics.validate_geometry(design)
-    if design.soil.model == "wedge":
-        _check_wedge(design)
-    ranges = kinematics.joint_ranges(design)
-    return dataclasses.replace(design, ranges_rad=tuple(tuple(float(v) for v in row) for row in ranges))
-
-
-ValidatorT = Callable[[Design], None]
-
-
-def _check_wedge(design: Design) -> None:
-    """The wedge model (Eq 3.34) must give a digging force from a real minimum of N_w (Eq 3.35)."""
-    from . import soil
-
-    sf = soil.soil_factors(design)
-    lo, hi = soil.DEFAULT_SLIP_BOUNDS_RAD
-    if sf["N_w"] <= 0.0 or not lo + 1e-6 < sf["beta_rad"] < hi - 1e-6:
-        raise DesignError("soil.cutting_angle_deg",
-                          f"with this cutting angle N_w has no positive minimum over the slip angle (N_w = {sf['N_w']:.3g} at "
-                          f"beta = {math.degrees(sf['beta_rad']):.1f} deg; thesis notes item 3), so the wedge force is "
-                          "meaningless; give soil.cutting_angle_deg (the thesis's factors follow about -15.2 deg) or use "
-                          "model = \"critical-force\"")
-    if sf["force_N"] <= 0.0:
-        raise DesignError("soil.swept_volume_m3", f"the wedge force is {sf['force_N']:.3g} N, not positive; check the soil inputs")
-
-
-def load_design(path: str | Path | None = None, overrides=None) -> Design:
-    """Load and validate a design file.
+    Use :func:`excavator_sizing.load_design` (:func:`excavator_sizing.validation.load_design`): it
+    adds the geometry checks and stores the joint ranges.
 
     Parameters
     ----------
@@ -669,7 +642,7 @@ def load_design(path: str | Path | None = None, overrides=None) -> Design:
     Returns
     -------
     Design
-        Frozen dataclasses in SI units.
+        Frozen dataclasses in SI units (``ranges_rad`` not yet filled in).
 
     Raises
     ------
@@ -702,6 +675,22 @@ def read_toml(path: Path, what: str, fix_missing: str) -> tuple[dict, bytes]:
         raise DesignError("", f"{what} {path} is not valid TOML: {exc}") from None
 
 
-def design_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Design:
-    """Build a design from an already-parsed TOML mapping (tests, programmatic variants)."""
+def parse_design_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Design:
+    """Build a design from an already-parsed TOML mapping, without the checks that need kinematics
+    (see :func:`parse_design`; the validated form is :func:`excavator_sizing.validation.design_from_mapping`)."""
     return _build(copy.deepcopy(dict(raw)), source, "")
+
+
+#: Names kept here for their callers; they live one layer up, in :mod:`excavator_sizing.validation`.
+_VALIDATED = ("load_design", "design_from_mapping")
+
+
+def __getattr__(name: str):
+    """``design.load_design`` and ``design.design_from_mapping`` for existing callers: the validated
+    loaders of :mod:`excavator_sizing.validation`, resolved at first use (PEP 562), so that importing
+    this module never imports kinematics."""
+    if name in _VALIDATED:
+        from . import validation
+
+        return getattr(validation, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

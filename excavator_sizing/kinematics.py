@@ -106,7 +106,7 @@ def fourbar_branch(design: Design) -> float:
 
     Chosen so that the quadrilateral K-L-D-G is convex at the bucket's nominal pose (the assembly
     the thesis's angle sum, Eq 5.17, describes); it is kept along the motion, since the drag-link
-    never passes a coupler toggle (checked in :func:`validate_geometry`).
+    never passes a coupler toggle (checked in :func:`excavator_sizing.validation.validate_geometry`).
     """
     lk = design.linkage
     d = np.array([design.links.arm.length_m, 0.0])
@@ -157,6 +157,12 @@ def _bucket_cylinder(design: Design, theta4):
     sin_mu = np.minimum.reduce([sin_between(dvec, k - lpin), sin_between(k - g, k - lpin),
                                 sin_between(k - g, g - d)])
     return length, jac, sin_mu
+
+
+def cylinder_geometry(design: Design, joint: str, theta_rad):
+    """One cylinder over angles of its own joint: length [m], dL/dtheta [m/rad] and the sine of the
+    smallest transmission angle of its drive, each (N,) for ``theta_rad`` (N,) [rad]."""
+    return _cylinder(design, joint, np.asarray(theta_rad, float))
 
 
 def _cylinder(design: Design, joint: str, theta):
@@ -448,42 +454,3 @@ def link_points(design: Design, q) -> dict[str, np.ndarray]:
         for end, pin in (("barrel", cyl.barrel_pin), ("rod", cyl.rod_pin)):
             pts[f"{j}_{end}"] = pts["K"] if pin.body == "linkage" else place(pin.body, (pin.x_m, pin.y_m))
     return pts
-
-
-# ----------------------------------------------------------------------------- validation
-
-
-def validate_geometry(design: Design) -> None:
-    """Raise DesignError for geometry that cannot close or ranges that cross a dead point."""
-    lk = design.linkage
-    if lk is not None:
-        dl = np.hypot(lk.arm_pin_m[0] - design.links.arm.length_m, lk.arm_pin_m[1])
-        gd = np.hypot(*lk.bucket_pin_m)
-        lg_min, lg_max = abs(gd - dl), gd + dl
-        if lk.side_link_m + lk.coupler_m <= lg_min:
-            raise DesignError("linkage.coupler_mm", "side link + coupler are too short to reach G from L at any bucket angle; lengthen them")
-        if abs(lk.side_link_m - lk.coupler_m) >= lg_max:
-            raise DesignError("linkage.coupler_mm", "side link and coupler differ by more than L-G can span; the four-bar cannot close")
-    for i, j in enumerate(JOINTS):
-        explicit = design.joints.explicit_ranges_rad[i]
-        if explicit is None:
-            derived_range(design, j, design.joints.nominal_rad[i])
-            continue
-        lo, hi = explicit
-        grid = np.linspace(lo, hi, 2001)
-        cyl = getattr(design.cylinders, j)
-        length, jac, sin_mu = _cylinder(design, j, grid)
-        if j == "bucket" and lk is not None and np.any(fourbar_joint(design, grid)[3] < 0):
-            raise DesignError(f"joints.{j}.max_deg", "the bucket four-bar cannot close over this range; narrow the range or fix [linkage]")
-        tol = 1e-9
-        bad = (length < cyl.closed_length_m - tol) | (length > cyl.extended_length_m + tol)
-        bad |= sin_mu < np.sin(design.joints.min_transmission_angle_rad)
-        end = "min_deg" if bad[0] and not bad[-1] else "max_deg"
-        if length.min() < cyl.closed_length_m - tol or length.max() > cyl.extended_length_m + tol:
-            raise DesignError(f"joints.{j}.{end}",
-                              f"over this range the {j} cylinder would need {length.min()*1e3:.1f}-{length.max()*1e3:.1f} mm "
-                              f"pin to pin but it spans {cyl.closed_length_m*1e3:.1f}-{cyl.extended_length_m*1e3:.1f} mm; "
-                              "narrow the range or change the stroke")
-        if np.any(np.sign(jac) != np.sign(jac[0])) or sin_mu.min() < np.sin(design.joints.min_transmission_angle_rad):
-            raise DesignError(f"joints.{j}.{end}",
-                              "this range reaches a linkage dead point (transmission angle below joints.min_transmission_angle_deg); narrow the range")
