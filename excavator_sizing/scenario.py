@@ -16,7 +16,8 @@ File format (all tables but ``[scenario]`` and ``[commands.*]`` optional)::
     t_end_s = 5.0                     # required, > 0
     formulation = "mass-matrix"       # "mass-matrix" (default) | "pads"
     soil = false                      # true: the design's digging force at the bucket tip
-    output_step_s = 0.002             # uniform output grid step (default 2 ms)
+    output_step_s = 0.002             # uniform output grid step (default 2 ms); at most
+                                      # MAX_OUTPUT_SAMPLES samples over t_end_s
 
     [supply]
     model = "constant"                # "constant" (default, thesis 4.1.1) | "compensated" (section 8.2)
@@ -28,7 +29,9 @@ File format (all tables but ``[scenario]`` and ``[commands.*]`` optional)::
 
     [solver]
     method = "Radau"                  # "Radau" (default) | "BDF" | "LSODA"
-    rtol = 1e-6
+    rtol = 1e-6                       # 1e-10 .. 1e-2
+    max_rhs_evaluations = 1000000     # work budget: the run stops with a one-line error beyond it
+    max_wall_time_s = 300             # wall-clock budget [s]
 
     [commands.boom]                   # one table per cylinder: boom, arm, bucket (all three required)
     opening = 1.0                     # held opening fraction in [-1, 1]; + extends, - retracts
@@ -54,6 +57,50 @@ DEFAULT_SCENARIO = SCENARIO_DIR / "thesis-chapter7.toml"
 FORMULATIONS = ("mass-matrix", "pads")
 SUPPLY_MODELS = ("constant", "compensated")
 METHODS = ("Radau", "BDF", "LSODA")
+
+# ----------------------------------------------------------------------------- bounds on the work
+#: Most output samples one run may ask for (t_end_s / output_step_s + 1).  Measured on the bundled
+#: design (2 cores, 23 GiB): about 6 kB of peak memory and 55 us per output sample for the run plus
+#: its CSV (0.9-1.4 kB and 8-27 us for the run alone, mass-matrix / pads), so the limit costs about
+#: 0.6 GiB and 6 s; the default scenario asks for 2,501.
+MAX_OUTPUT_SAMPLES = 100_000
+#: Measured peak memory [B] and time [s] per output sample (run + CSV), for the cost in messages.
+BYTES_PER_OUTPUT_SAMPLE = 6.0e3
+SECONDS_PER_OUTPUT_SAMPLE = 5.5e-5
+#: Default work budget of one run: right-hand-side evaluations (measured: the default 5 s scenario
+#: uses about 15,000, 27,000 in the pads formulation, 3600 s of it 16,000 / 36,000; at 40-140 us each
+#: on this machine the budget is 40-140 s) and wall-clock seconds as the backstop on a slow or busy
+#: machine.  A run past either ends in a one-line error, not a hang.
+DEFAULT_MAX_RHS_EVALUATIONS = 1_000_000
+DEFAULT_MAX_WALL_TIME_S = 300.0
+
+
+def output_sample_count(t_end_s: float, output_step_s: float) -> int:
+    """Samples of the uniform output grid 0, step, ..., t_end [-] (what :func:`check_output_grid` bounds)."""
+    return int(math.floor(t_end_s / output_step_s + 1e-9)) + 1
+
+
+def check_output_grid(t_end_s: float, output_step_s: float) -> int:
+    """The output grid's sample count, or a DesignError naming ``scenario.output_step_s`` with the
+    memory and time the grid would cost and the step that fits :data:`MAX_OUTPUT_SAMPLES`."""
+    samples = t_end_s / output_step_s + 1.0  # a float first: 1e300 samples must not become an int
+    if not math.isfinite(samples) or samples > MAX_OUTPUT_SAMPLES:
+        shown = f"{samples:,.0f}" if samples < 1e15 else f"{samples:.3g}"
+        cost = (f"about {samples * BYTES_PER_OUTPUT_SAMPLE / 2**30:.3g} GiB and "
+                f"{samples * SECONDS_PER_OUTPUT_SAMPLE:.3g} s") if math.isfinite(samples) else "unbounded memory"
+        raise DesignError("scenario.output_step_s",
+                          f"{t_end_s:g} s every {output_step_s:g} s is {shown} output samples ({cost}); at most "
+                          f"{MAX_OUTPUT_SAMPLES:,} are allowed; give output_step_s >= "
+                          f"{_round_up(t_end_s / (MAX_OUTPUT_SAMPLES - 1)):g} or a shorter t_end_s")
+    return output_sample_count(t_end_s, output_step_s)
+
+
+def _round_up(x: float) -> float:
+    """x rounded up to two significant digits (a step that certainly fits)."""
+    if x <= 0.0:
+        return x
+    e = math.floor(math.log10(x)) - 1
+    return math.ceil(x / 10.0 ** e) * 10.0 ** e
 
 
 @dataclass(frozen=True)
@@ -131,6 +178,10 @@ class Scenario:
         solve_ivp method.
     rtol : float
         Relative tolerance.
+    max_rhs_evaluations : int
+        Work budget of the run: right-hand-side evaluations (including Jacobian columns).
+    max_wall_time_s : float
+        Wall-clock budget of the run [s].
     commands : tuple of ValveCommandSpec
         Boom, arm and bucket valve commands.
     source : str
@@ -150,6 +201,8 @@ class Scenario:
     nudge_m: float = 1.0e-3
     method: str = "Radau"
     rtol: float = 1.0e-6
+    max_rhs_evaluations: int = DEFAULT_MAX_RHS_EVALUATIONS
+    max_wall_time_s: float = DEFAULT_MAX_WALL_TIME_S
     source: str = field(default="", compare=False)
 
     def breakpoints(self) -> tuple[float, ...]:
@@ -161,6 +214,13 @@ class Scenario:
 # ----------------------------------------------------------------------------- parsing
 
 _REQUIRED = object()
+#: Accepted ranges of the solver and supply parameters (also checked for API arguments by
+#: :func:`excavator_sizing.simulation.simulate_excavator`).  rtol: below 1e-10 the absolute
+#: tolerances (1e-8 rad, 100 Pa) decide alone and scipy floors rtol at 100 eps with a warning;
+#: above 1e-2 the run is not a result.
+RANGE_RTOL = (1.0e-10, 1.0e-2)
+RANGE_COMPENSATOR_BAND_MPA = (0.01, 100.0)
+RANGE_HOSE_VOLUME_L = (0.01, 1000.0)
 _SCHEMA: dict[str, dict[str, tuple]] = {
     # key: (kind, scale to SI, lower bound (kind, value) or None, upper bound or None, default, hint)
     "scenario": {
@@ -173,15 +233,27 @@ _SCHEMA: dict[str, dict[str, tuple]] = {
     },
     "supply": {
         "model": ("choice", SUPPLY_MODELS, None, None, "constant", ""),
-        "compensator_band_mpa": ("float", 1e6, (">", 0.0), ("<=", 100.0), 0.5, "a pressure band in MPa, e.g. 0.5"),
-        "hose_volume_l": ("float", 1e-3, (">", 0.0), ("<=", 1000.0), 0.5, "a volume in litres, e.g. 0.5"),
+        # lower bounds from run time: a band narrower than ~1 Pa makes the compensator a switch the solver
+        # resolves in tiny steps (measured on the default scenario: 1 Pa 1.5 s, 0.01 Pa 10 s, 1e-300 MPa a
+        # hang); 10 kPa keeps four decades of margin and is narrower than any real compensator
+        "compensator_band_mpa": ("float", 1e6, (">=", RANGE_COMPENSATOR_BAND_MPA[0]),
+                                 ("<=", RANGE_COMPENSATOR_BAND_MPA[1]), 0.5,
+                                 "a pressure band in MPa, e.g. 0.5 (narrower than 0.01 MPa the pump is a switch "
+                                 "the solver can only follow in tiny steps)"),
+        "hose_volume_l": ("float", 1e-3, (">=", RANGE_HOSE_VOLUME_L[0]), ("<=", RANGE_HOSE_VOLUME_L[1]), 0.5,
+                          "a volume in litres, e.g. 0.5"),
     },
     "initial": {
         "nudge_mm": ("float", 1e-3, (">=", 0.0), ("<=", 100.0), 1.0, "a length in mm, e.g. 1"),
     },
     "solver": {
         "method": ("choice", METHODS, None, None, "Radau", ""),
-        "rtol": ("float", 1.0, (">", 0.0), ("<", 1.0), 1.0e-6, "a relative tolerance, e.g. 1e-6"),
+        "rtol": ("float", 1.0, (">=", RANGE_RTOL[0]), ("<=", RANGE_RTOL[1]), 1.0e-6,
+                 "a relative tolerance from 1e-10 to 1e-2, e.g. 1e-6"),
+        "max_rhs_evaluations": ("float", 1.0, (">=", 1.0e3), ("<=", 1.0e9), float(DEFAULT_MAX_RHS_EVALUATIONS),
+                                "a number of right-hand-side evaluations, e.g. 1000000"),
+        "max_wall_time_s": ("float", 1.0, (">=", 1.0), ("<=", 86400.0), DEFAULT_MAX_WALL_TIME_S,
+                            "a wall time in seconds, e.g. 300"),
     },
 }
 _COMMAND: dict[str, tuple] = {
@@ -291,11 +363,17 @@ def scenario_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> 
     s, sup = parsed["scenario"], parsed["supply"]
     if s["output_step_s"] > s["t_end_s"]:
         raise DesignError("scenario.output_step_s", "must not exceed t_end_s; give a smaller output step")
+    check_output_grid(s["t_end_s"], s["output_step_s"])
+    solver = parsed["solver"]
+    if solver["max_rhs_evaluations"] != int(solver["max_rhs_evaluations"]):
+        raise DesignError("solver.max_rhs_evaluations",
+                          f"must be a whole number, got {solver['max_rhs_evaluations']!r}; give e.g. 1000000")
     return Scenario(
         name=s["name"], title=s["title"] or s["name"], t_end_s=s["t_end_s"], commands=tuple(commands),
         formulation=s["formulation"], supply=sup["model"], compensator_band_pa=sup["compensator_band_mpa"],
         hose_volume_m3=sup["hose_volume_l"], soil=s["soil"], output_step_s=s["output_step_s"],
-        nudge_m=parsed["initial"]["nudge_mm"], method=parsed["solver"]["method"], rtol=parsed["solver"]["rtol"],
+        nudge_m=parsed["initial"]["nudge_mm"], method=solver["method"], rtol=solver["rtol"],
+        max_rhs_evaluations=int(solver["max_rhs_evaluations"]), max_wall_time_s=solver["max_wall_time_s"],
         source=source)
 
 

@@ -6,6 +6,8 @@ steady velocities, an exact energy invariant, or the pump's flow limit.
 """
 
 import math
+import re
+import time
 
 import numpy as np
 import pytest
@@ -699,3 +701,144 @@ def test_soil_reaction_only_resists(design, scenario, formulation):
     mags = np.hypot(*f.T)
     assert mags.max() == pytest.approx(design.soil.critical_force_n, rel=1e-9)
     assert full.any()
+
+
+# ----------------------------------------------------------------------------- bounded work (issue 11)
+def _scenario_text(**changes):
+    """The bundled scenario file's text with top-level keys of its tables replaced (key = value lines)."""
+    from excavator_sizing.scenario import DEFAULT_SCENARIO
+
+    text = DEFAULT_SCENARIO.read_text()
+    for key, value in changes.items():
+        lines = [ln for ln in text.splitlines() if ln.split("=")[0].strip() == key]
+        assert len(lines) == 1, key
+        text = text.replace(lines[0], f"{key} = {value}")
+    return text
+
+
+def test_scenario_output_grid_is_bounded_by_memory_and_time():
+    """output_step_s = 1e-9 over 5 s asks for 5e9 + 1 samples: refused at load with the count, its
+    cost and a step that fits; the limit itself (MAX_OUTPUT_SAMPLES samples) is accepted."""
+    from excavator_sizing import scenario as sc
+
+    def raw(**scenario):
+        return {"scenario": {"name": "x", "t_end_s": 5.0, **scenario},
+                "commands": {j: {"opening": 0.5} for j in JOINTS}}
+
+    with pytest.raises(DesignError) as info:
+        scenario_from_mapping(raw(output_step_s=1e-9))
+    msg = str(info.value)
+    assert info.value.key == "scenario.output_step_s" and "\n" not in msg
+    assert f"{round(5.0 / 1e-9) + 1:,} output samples" in msg
+    gib = (5.0 / 1e-9 + 1) * sc.BYTES_PER_OUTPUT_SAMPLE / 2**30
+    assert f"about {gib:.3g} GiB" in msg and f"at most {sc.MAX_OUTPUT_SAMPLES:,}" in msg
+    fix = float(re.search(r"give output_step_s >= ([0-9.e+-]+)", msg).group(1))
+    assert sc.output_sample_count(5.0, fix) <= sc.MAX_OUTPUT_SAMPLES  # the suggested step fits
+    at_limit = scenario_from_mapping(raw(t_end_s=1.0, output_step_s=1.0 / (sc.MAX_OUTPUT_SAMPLES - 1)))
+    assert sc.output_sample_count(at_limit.t_end_s, at_limit.output_step_s) == sc.MAX_OUTPUT_SAMPLES
+    with pytest.raises(DesignError, match="output samples"):
+        scenario_from_mapping(raw(t_end_s=1.0, output_step_s=1.0 / sc.MAX_OUTPUT_SAMPLES))
+    # a huge count is never turned into an int or an array first
+    with pytest.raises(DesignError, match="at most"):
+        sc.check_output_grid(3600.0, 5e-324)
+
+
+@pytest.mark.parametrize("section, key, value, text", [
+    ("supply", "compensator_band_mpa", 1e-300, "must be >= 0.01"),
+    ("supply", "compensator_band_mpa", 0.009, "must be >= 0.01"),
+    ("supply", "hose_volume_l", 1e-300, "must be >= 0.01"),
+    ("solver", "rtol", 1e-300, "must be >= 1e-10"),
+    ("solver", "rtol", 0.5, "must be <= 0.01"),
+    ("solver", "max_rhs_evaluations", 1.5e6 + 0.5, "whole number"),
+    ("solver", "max_rhs_evaluations", 10, "must be >= 1000"),
+    ("solver", "max_wall_time_s", 0, "must be >= 1"),
+])
+def test_scenario_solver_and_supply_parameters_are_bounded(section, key, value, text):
+    raw = {"scenario": {"name": "x", "t_end_s": 2.0}, section: {key: value},
+           "commands": {j: {"opening": 0.5} for j in JOINTS}}
+    with pytest.raises(DesignError) as info:
+        scenario_from_mapping(raw)
+    assert info.value.key == f"{section}.{key}" and text in str(info.value), str(info.value)
+    assert repr(value) in str(info.value) or key == "max_rhs_evaluations"
+
+
+def test_scenario_budget_defaults_and_overrides():
+    from excavator_sizing import scenario as sc
+
+    s = load_scenario()
+    assert s.max_rhs_evaluations == sc.DEFAULT_MAX_RHS_EVALUATIONS and s.max_wall_time_s == sc.DEFAULT_MAX_WALL_TIME_S
+    raw = {"scenario": {"name": "x", "t_end_s": 2.0}, "solver": {"max_rhs_evaluations": 5000, "max_wall_time_s": 7},
+           "commands": {j: {"opening": 0.5} for j in JOINTS}}
+    s = scenario_from_mapping(raw)
+    assert s.max_rhs_evaluations == 5000 and isinstance(s.max_rhs_evaluations, int) and s.max_wall_time_s == 7.0
+
+
+@pytest.mark.parametrize("kwargs, key", [
+    (dict(output_step_s=1e-9), "scenario.output_step_s"),
+    (dict(output_step_s=float("nan")), "scenario.output_step_s"),
+    (dict(t_end_s=float("inf")), "scenario.t_end_s"),
+    (dict(t_end_s=-1.0), "scenario.t_end_s"),
+    (dict(rtol=1e-300), "solver.rtol"),
+    (dict(atol=-1.0), "atol"),
+    (dict(atol=[1e-9, float("nan")]), "atol"),
+    (dict(max_step_s=0.0), "max_step_s"),
+    (dict(max_rhs_evaluations=0), "solver.max_rhs_evaluations"),
+    (dict(max_wall_time_s=float("inf")), "solver.max_wall_time_s"),
+])
+def test_simulate_excavator_refuses_unbounded_arguments_before_any_work(design, scenario, kwargs, key):
+    with pytest.raises(DesignError) as info:
+        sim.simulate_excavator(design, scenario, **kwargs)
+    assert info.value.key == key and "\n" not in str(info.value)
+
+
+def test_a_run_past_its_evaluation_budget_ends_in_one_line(design, scenario):
+    """The hang of issue 11 (a compensator band of 1e-300 Pa, here given through the API, past the
+    scenario's bounds) ends in SimulationError, a DesignError, after exactly the budget + 1
+    evaluations."""
+    supply = sim.excavator_supply(design, "compensated", 1e-300, 0.5e-3)
+    start = time.perf_counter()
+    with pytest.raises(sim.SimulationError) as info:
+        sim.simulate_excavator(design, scenario, supply=supply, max_rhs_evaluations=2000)
+    assert time.perf_counter() - start < 30.0
+    msg = str(info.value)
+    assert isinstance(info.value, DesignError) and info.value.key == "solver.max_rhs_evaluations"
+    assert "after 2,001 right-hand-side evaluations" in msg and "the budget is 2,000" in msg and "\n" not in msg
+    assert re.search(r"stopped at t = [0-9.e+-]+ s of 5 s", msg)
+
+
+def test_a_run_past_its_wall_clock_budget_ends_in_one_line(design, scenario):
+    supply = sim.excavator_supply(design, "compensated", 1e-300, 0.5e-3)
+    start = time.perf_counter()
+    with pytest.raises(sim.SimulationError) as info:
+        sim.simulate_excavator(design, scenario, supply=supply, max_wall_time_s=0.3)
+    elapsed = time.perf_counter() - start
+    assert info.value.key == "solver.max_wall_time_s" and "the wall-clock budget is 0.3 s" in str(info.value)
+    assert elapsed < 0.3 + 10.0  # the budget, plus model setup and one clock interval on a busy machine
+
+
+def test_circuit_solves_have_a_budget_too():
+    """simulate_circuit (single and two-cylinder runs) counts against the same budget."""
+    with pytest.raises(sim.SimulationError) as info:
+        sim.simulate_circuit([sim.ARM_CYLINDER], [1.0], [0.0], 0.05, max_rhs_evaluations=50)
+    assert info.value.key == "solver.max_rhs_evaluations" and "after 51 right-hand-side" in str(info.value)
+    ok = sim.simulate_circuit([sim.ARM_CYLINDER], [1.0], [0.0], 0.005)
+    assert ok.n_rhs_evaluations < 1_000_000
+
+
+@pytest.mark.parametrize("changes, key", [
+    (dict(output_step_s="1e-9"), "scenario.output_step_s"),
+    (dict(model='"compensated"', compensator_band_mpa="1e-300"), "supply.compensator_band_mpa"),
+])
+def test_cli_refuses_unbounded_scenarios_in_one_line(tmp_path, changes, key):
+    from click.testing import CliRunner
+
+    from excavator_sizing.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text(_scenario_text(**changes))
+    start = time.perf_counter()
+    result = CliRunner().invoke(main, ["simulate", "--scenario", str(path)], env={"NO_COLOR": "1"})
+    assert time.perf_counter() - start < 30.0
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and key in lines[0] and result.stdout == ""

@@ -3,6 +3,8 @@ coupled excavator (Chapters 5.3 and 7, section 8.2).
 
 The package's public API is this namespace; its modules, lowest layer first:
 
+* :mod:`~excavator_sizing.simulation.budget` -- the work budget of every solve and the one-line
+  :class:`SimulationError` a run past it ends in.
 * :mod:`~excavator_sizing.simulation.results` -- result records and the CSV/JSON views
   (:class:`ExcavatorSimulation`, :class:`CircuitResult`, :class:`SingleCylinderResult`).
 * :mod:`~excavator_sizing.simulation.circuits` -- parameter records, the vectorised cylinder bank
@@ -22,6 +24,7 @@ into the head chamber, Q_B positive out of the rod chamber, the load force F_L o
 """
 
 from excavator_sizing.scenario import Scenario, ValveCommandSpec, load_scenario
+from excavator_sizing.simulation.budget import Budget, SimulationError
 from excavator_sizing.simulation.circuits import (  # noqa: F401 (private names kept for tests)
     ARM_CYLINDER, BOOM_CYLINDER, BUCKET_CYLINDER, ChamberFlows, CompensatedPumpSupply, ConstantPressureSupply,
     CylinderBank, CylinderSpec, CylinderState, FluidSpec, Supply, ValveCommand, ValveSpec, _as_command,
@@ -42,7 +45,7 @@ __all__ = [
     "ARM_CYLINDER", "BOOM_CYLINDER", "BUCKET_CYLINDER", "ChamberFlows", "CircuitResult", "CompensatedPumpSupply",
     "ConstantPressureSupply", "CylinderBank", "CylinderSpec", "CylinderState", "ExcavatorModel",
     "ExcavatorSimulation", "FORMULATIONS", "FluidSpec", "JOINT_NAMES", "PAD_DAMPING_RATIO", "PAD_FREQUENCY_HZ",
-    "Scenario", "SingleCylinderResult", "Supply", "ValveCommand", "ValveCommandSpec", "ValveSpec",
+    "Budget", "Scenario", "SimulationError", "SingleCylinderResult", "Supply", "ValveCommand", "ValveCommandSpec", "ValveSpec",
     "arm_cylinder_response_time_s", "bank_chamber_flows", "bank_chamber_volumes_m3", "bank_piston_forces_n",
     "bank_pressure_rates", "bank_spool_displacements_m", "critical_end_stop_damping", "excavator_hydraulics",
     "excavator_supply", "load_scenario", "reflected_link_inertia_kg", "retracted_start_pose",

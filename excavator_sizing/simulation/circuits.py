@@ -26,6 +26,7 @@ from scipy.integrate import solve_ivp
 from scipy.sparse import lil_matrix
 
 from excavator_sizing import hydraulics as hy
+from excavator_sizing.simulation.budget import Budget, SimulationError
 from excavator_sizing.simulation.results import CircuitResult, SingleCylinderResult
 
 #: A valve command: opening fraction in [-1, 1] (positive = extend) as a
@@ -532,6 +533,8 @@ def simulate_circuit(
     rtol: float = 1.0e-6,
     atol=None,
     max_step_s: float = np.inf,
+    max_rhs_evaluations: int | None = None,
+    max_wall_time_s: float | None = None,
 ) -> CircuitResult:
     """Simulate n valve-controlled cylinders on one supply (Sections 4.1-4.3).
 
@@ -570,6 +573,10 @@ def simulate_circuit(
         Absolute tolerances (default 1e-9 m, 1e-7 m/s, 1 Pa for every pressure).
     max_step_s : float, optional
         Largest solver step [s] (use it to resolve abrupt valve commands).
+    max_rhs_evaluations, max_wall_time_s : optional
+        Work budget (:class:`~excavator_sizing.simulation.budget.Budget`, default 1,000,000
+        right-hand-side evaluations and 300 s); past it the run raises
+        :class:`~excavator_sizing.simulation.budget.SimulationError`, as does a solver failure.
 
     Returns
     -------
@@ -594,7 +601,10 @@ def simulate_circuit(
         supply_p = y[4 * n] if pump else np.full(y.shape[1:], supply.pressure_pa)
         return cyl[:, 0], cyl[:, 1], cyl[:, 2], cyl[:, 3], supply_p
 
+    budget = Budget(max_rhs_evaluations, max_wall_time_s, t_end_s)
+
     def rhs(t, y):
+        budget.charge(t)
         x, v, pa, pb, ps = unpack(y.reshape(-1, 1))
         flows = bank_chamber_flows(bank, fluid, pa, pb, ps, spools([t]))
         dpa, dpb = bank_pressure_rates(bank, fluid, x, v, pa, pb, flows)
@@ -615,7 +625,8 @@ def simulate_circuit(
         rhs, (0.0, t_end_s), y0, method=method, t_eval=t_eval_s, rtol=rtol,
         atol=_default_atol(n, pump) if atol is None else atol, max_step=max_step_s, **options)
     if not solution.success:
-        raise RuntimeError(f"solve_ivp failed: {solution.message}")
+        raise SimulationError("solver.rtol", f"the solver gave up at t = {solution.t[-1]:.6g} s of {t_end_s:g} s "
+                                             f"({solution.message.rstrip('.')}); loosen rtol or check the circuit")
 
     x, v, pa, pb, ps = unpack(solution.y)
     flows = bank_chamber_flows(bank, fluid, pa, pb, ps, spools(solution.t))

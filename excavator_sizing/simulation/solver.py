@@ -4,7 +4,9 @@ Holds :func:`simulate_excavator`: it builds the model and formulation for a scen
 piecewise between the valve-command breakpoints with :func:`scipy.integrate.solve_ivp` (Radau by
 default, with :class:`_DenseRadau`, scipy's Radau IIA with the dense LU done by LAPACK directly),
 locates the end-stop events and samples the dense solution on the scenario's output grid into an
-:class:`~excavator_sizing.simulation.results.ExcavatorSimulation`.
+:class:`~excavator_sizing.simulation.results.ExcavatorSimulation`.  Every run is bounded: its
+arguments are checked against the scenario's bounds before any work, and every solve counts
+against a right-hand-side and wall-clock budget (:mod:`~excavator_sizing.simulation.budget`).
 """
 
 from __future__ import annotations
@@ -19,7 +21,10 @@ from scipy.linalg import get_lapack_funcs
 from scipy.sparse import issparse
 
 from excavator_sizing import kinematics
-from excavator_sizing.scenario import Scenario, ValveCommandSpec, load_scenario
+from excavator_sizing.design import DesignError
+from excavator_sizing.scenario import (
+    RANGE_RTOL, Scenario, ValveCommandSpec, check_output_grid, load_scenario, output_sample_count)
+from excavator_sizing.simulation.budget import Budget, SimulationError
 from excavator_sizing.simulation.circuits import CompensatedPumpSupply, Supply, _as_command
 from excavator_sizing.simulation.formulations import (
     FORMULATIONS, PAD_DAMPING_RATIO, PAD_FREQUENCY_HZ, _MassMatrixSystem, _PadSystem)
@@ -90,6 +95,8 @@ def simulate_excavator(
     leakage: bool = True,
     pad_frequency_hz: float = PAD_FREQUENCY_HZ,
     pad_damping_ratio: float = PAD_DAMPING_RATIO,
+    max_rhs_evaluations: int | None = None,
+    max_wall_time_s: float | None = None,
 ) -> ExcavatorSimulation:
     """Coupled hydraulic-mechanical simulation of the excavator (thesis Chapters 5.3, 7; section 8.2).
 
@@ -161,6 +168,16 @@ def simulate_excavator(
         False zeroes the piston friction / internal leakage (energy checks).
     pad_frequency_hz, pad_damping_ratio : float, optional
         Pad tuning of the "pads" formulation.
+    max_rhs_evaluations, max_wall_time_s : optional
+        Work budget of the run (:class:`~excavator_sizing.simulation.budget.Budget`); None takes the
+        scenario's (1,000,000 right-hand-side evaluations, 300 s).
+
+    Bounds
+    ------
+    The output grid has at most :data:`excavator_sizing.scenario.MAX_OUTPUT_SAMPLES` samples and
+    rtol lies in :data:`excavator_sizing.scenario.RANGE_RTOL`; arguments outside raise a one-line
+    DesignError naming the scenario key before any work.  A run past its budget, or one the solver
+    gives up on, raises :class:`~excavator_sizing.simulation.budget.SimulationError` (a DesignError).
 
     Returns
     -------
@@ -176,6 +193,9 @@ def simulate_excavator(
     step = float(scenario.output_step_s if output_step_s is None else output_step_s)
     method = scenario.method if method is None else method
     rtol = scenario.rtol if rtol is None else float(rtol)
+    _check_run_arguments(t_end, step, rtol, atol, max_step_s)
+    budget = Budget(scenario.max_rhs_evaluations if max_rhs_evaluations is None else max_rhs_evaluations,
+                    scenario.max_wall_time_s if max_wall_time_s is None else max_wall_time_s, t_end)
     supply = scenario.supply if supply is None else supply
     if isinstance(supply, str):
         supply_name = supply
@@ -209,7 +229,7 @@ def simulate_excavator(
     # piecewise integration between command breakpoints
     breaks = {p for c in cmds if isinstance(c, ValveCommandSpec) for p in c.breakpoints() if 0.0 < p < t_end}
     edges = [0.0] + sorted(breaks) + [t_end]
-    n_out = int(math.floor(t_end / step + 1e-9)) + 1
+    n_out = output_sample_count(t_end, step)
     grid = np.minimum(np.arange(n_out) * step, t_end)
     atol_used = system.atol() if atol is None else atol
     use_jac = method in ("Radau", "BDF", "LSODA")
@@ -229,10 +249,12 @@ def simulate_excavator(
 
         def rhs(t, y, fractions_at=fractions_at):
             counter[0] += 1
+            budget.charge(t)
             return system.rhs(y, fractions_at(t))
 
         def jac(t, y, fractions_at=fractions_at):
             counter[0] += 6  # the forward differences of the mechanical columns
+            budget.charge(t, 6)
             return system.jacobian(y, fractions_at(t))
 
         options = {}
@@ -256,7 +278,9 @@ def simulate_excavator(
         sol = solve_ivp(rhs, (a, b), y0, method=solver, t_eval=t_eval, rtol=rtol, atol=atol_used, max_step=max_step_s,
                         events=event_funcs, **options)
         if not sol.success:
-            raise RuntimeError(f"solve_ivp failed on [{a:g}, {b:g}] s: {sol.message}")
+            raise SimulationError("solver.rtol", f"the solver gave up on [{a:g}, {b:g}] s at t = {sol.t[-1]:.6g} s "
+                                                 f"({sol.message.rstrip('.')}); loosen solver.rtol or check the "
+                                                 "supply and solver parameters")
         n_jac += sol.njev
         n_lu += sol.nlu
         for idx, t_events in enumerate(sol.t_events):
@@ -304,6 +328,24 @@ def simulate_excavator(
         soil=soil, tolerances=tolerances, run_time_s=run_time, n_rhs_evaluations=counter[0],
         n_jacobian_evaluations=n_jac, n_lu_decompositions=n_lu, events=events, stroke_m=tuple(model.stroke_m),
         left_joint_range_s=_left_range(design, t_out, st["q"]))
+
+
+def _check_run_arguments(t_end, step, rtol, atol, max_step_s) -> None:
+    """Bounds on the arguments that set a run's work (one-line DesignError naming the scenario key)."""
+    if not (math.isfinite(t_end) and t_end > 0.0):
+        raise DesignError("scenario.t_end_s", f"must be a positive number of seconds, got {t_end!r}")
+    if not (math.isfinite(step) and step > 0.0):
+        raise DesignError("scenario.output_step_s", f"must be a positive number of seconds, got {step!r}")
+    check_output_grid(t_end, step)
+    lo, hi = RANGE_RTOL
+    if not lo <= rtol <= hi:
+        raise DesignError("solver.rtol", f"must be from {lo:g} to {hi:g}, got {rtol!r}; give e.g. 1e-6")
+    if atol is not None:
+        values = np.asarray(atol, float)
+        if values.size == 0 or not np.all(np.isfinite(values)) or not np.all(values > 0.0):
+            raise DesignError("atol", f"absolute tolerances must be positive and finite, got {atol!r}")
+    if not max_step_s > 0.0:
+        raise DesignError("max_step_s", f"must be a positive number of seconds, got {max_step_s!r}")
 
 
 def _left_range(design, t, q, tolerance_rad: float = 1e-3) -> dict:
