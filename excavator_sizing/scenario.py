@@ -85,7 +85,8 @@ def check_output_grid(t_end_s: float, output_step_s: float) -> int:
     memory and time the grid would cost and the step that fits :data:`MAX_OUTPUT_SAMPLES`."""
     samples = t_end_s / output_step_s + 1.0  # a float first: 1e300 samples must not become an int
     if not math.isfinite(samples) or samples > MAX_OUTPUT_SAMPLES:
-        shown = f"{samples:,.0f}" if samples < 1e15 else f"{samples:.3g}"
+        shown = (f"{samples:,.0f}" if samples < 1e15 else f"{samples:.3g}") if math.isfinite(samples) else \
+            "more than 1e308"
         cost = (f"about {samples * BYTES_PER_OUTPUT_SAMPLE / 2**30:.3g} GiB and "
                 f"{samples * SECONDS_PER_OUTPUT_SAMPLE:.3g} s") if math.isfinite(samples) else "unbounded memory"
         raise DesignError("scenario.output_step_s",

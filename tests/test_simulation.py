@@ -739,8 +739,10 @@ def test_scenario_output_grid_is_bounded_by_memory_and_time():
     with pytest.raises(DesignError, match="output samples"):
         scenario_from_mapping(raw(t_end_s=1.0, output_step_s=1.0 / sc.MAX_OUTPUT_SAMPLES))
     # a huge count is never turned into an int or an array first
-    with pytest.raises(DesignError, match="at most"):
+    with pytest.raises(DesignError, match="at most") as info:
         sc.check_output_grid(3600.0, 5e-324)
+    assert "more than 1e308 output samples" in str(info.value)
+    assert not re.search(r"\b(inf|nan)\b", str(info.value))
 
 
 @pytest.mark.parametrize("section, key, value, text", [
@@ -783,6 +785,8 @@ def test_scenario_budget_defaults_and_overrides():
     (dict(atol=[1e-9, float("nan")]), "atol"),
     (dict(max_step_s=0.0), "max_step_s"),
     (dict(max_rhs_evaluations=0), "solver.max_rhs_evaluations"),
+    (dict(max_rhs_evaluations=float("inf")), "solver.max_rhs_evaluations"),
+    (dict(max_rhs_evaluations=10**400), "solver.max_rhs_evaluations"),
     (dict(max_wall_time_s=float("inf")), "solver.max_wall_time_s"),
 ])
 def test_simulate_excavator_refuses_unbounded_arguments_before_any_work(design, scenario, kwargs, key):

@@ -42,12 +42,19 @@ class Budget:
     CLOCK_EVERY = 64
 
     def __init__(self, max_rhs_evaluations=None, max_wall_time_s=None, t_end_s=math.nan):
-        self.max_rhs = int(DEFAULT_MAX_RHS_EVALUATIONS if max_rhs_evaluations is None else max_rhs_evaluations)
-        self.max_wall_s = float(DEFAULT_MAX_WALL_TIME_S if max_wall_time_s is None else max_wall_time_s)
-        if not self.max_rhs >= 1:
-            raise DesignError("solver.max_rhs_evaluations", f"must be at least 1, got {max_rhs_evaluations!r}")
-        if not (math.isfinite(self.max_wall_s) and self.max_wall_s > 0.0):
-            raise DesignError("solver.max_wall_time_s", f"must be a positive number of seconds, got {max_wall_time_s!r}")
+        rhs = DEFAULT_MAX_RHS_EVALUATIONS if max_rhs_evaluations is None else max_rhs_evaluations
+        wall = DEFAULT_MAX_WALL_TIME_S if max_wall_time_s is None else max_wall_time_s
+        try:
+            rhs_ok = float(rhs) >= 1.0 and math.isfinite(float(rhs))
+            wall_ok = float(wall) > 0.0 and math.isfinite(float(wall))
+        except (TypeError, ValueError, OverflowError):
+            rhs_ok = wall_ok = False
+        if not rhs_ok:
+            raise DesignError("solver.max_rhs_evaluations", f"must be a whole number from 1, got {rhs!r}")
+        if not wall_ok:
+            raise DesignError("solver.max_wall_time_s", f"must be a positive number of seconds, got {wall!r}")
+        self.max_rhs = int(rhs)
+        self.max_wall_s = float(wall)
         self.t_end_s = float(t_end_s)
         self.used = 0
         self.start = time.perf_counter()
