@@ -806,9 +806,11 @@ def simulate(design_path, scenario_path, formulation, t_end, out, fmt, sets, qui
         from . import report as rp
 
         rp.check_target(Path(out))  # refuse early, before the run
+    scenario = sim.load_scenario(scenario_path)
+    _announce_cost(quiet, t_end if t_end is not None else scenario.t_end_s, scenario.output_step_s)
     with _progress(quiet) as progress:
         progress("simulating the coupled machine", 0, 1)
-        result = sim.simulate_excavator(design, scenario_path, formulation=formulation, t_end_s=t_end)
+        result = sim.simulate_excavator(design, scenario, formulation=formulation, t_end_s=t_end)
         if out is not None:
             folder = rp.write_simulation(design, result, Path(out), overrides=sets, progress=progress)
             _info(quiet, f"wrote {folder}/ (simulation.csv, summary.json, plots/)")
@@ -829,6 +831,20 @@ def simulate(design_path, scenario_path, formulation, t_end, out, fmt, sets, qui
                  note=None if quiet else f"solver {summary.get('tolerances', {}).get('method', '')}: "
                                          f"{summary.get('n_rhs_evaluations')} right-hand-side evaluations; "
                                          "--format csv gives the time histories.")
+
+
+def _announce_cost(quiet, t_end_s, output_step_s):
+    """A note on stderr before a large run: its output samples and their measured memory and time."""
+    from .scenario import (BYTES_PER_OUTPUT_SAMPLE, SECONDS_PER_OUTPUT_SAMPLE, check_output_grid)
+
+    samples = check_output_grid(t_end_s, output_step_s)
+    if samples > LARGE_RUN_SAMPLES:
+        _info(quiet, f"note: {samples:,} output samples: about {samples * BYTES_PER_OUTPUT_SAMPLE / 2**20:.0f} MiB "
+                     f"and {samples * SECONDS_PER_OUTPUT_SAMPLE:.0f} s for the output alone")
+
+
+#: Output samples above which `simulate` says what the run will cost before it starts.
+LARGE_RUN_SAMPLES = 20_000
 
 
 def _simulation_api():

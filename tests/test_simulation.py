@@ -846,3 +846,27 @@ def test_cli_refuses_unbounded_scenarios_in_one_line(tmp_path, changes, key):
     assert result.exit_code == 2, result.output
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and key in lines[0] and result.stdout == ""
+
+
+def test_cli_says_what_a_large_run_costs_before_it_starts(tmp_path):
+    """Above 20,000 output samples `simulate` prints one note on stderr (samples, memory, time from
+    the measured per-sample costs); stdout keeps only the result; --quiet drops the note."""
+    import json
+
+    from click.testing import CliRunner
+
+    from excavator_sizing import scenario as sc
+    from excavator_sizing.cli import main
+
+    path = tmp_path / "fine.toml"
+    path.write_text(_scenario_text(t_end_s="0.5", output_step_s="2e-5"))
+    args = ["simulate", "--scenario", str(path), "--format", "json"]
+    result = CliRunner().invoke(main, args, env={"NO_COLOR": "1"})
+    assert result.exit_code == 0, result.output
+    samples = round(0.5 / 2e-5) + 1
+    mib = samples * sc.BYTES_PER_OUTPUT_SAMPLE / 2**20
+    assert result.stderr.strip() == (f"note: {samples:,} output samples: about {mib:.0f} MiB and "
+                                     f"{samples * sc.SECONDS_PER_OUTPUT_SAMPLE:.0f} s for the output alone")
+    assert json.loads(result.stdout)["samples"] == samples
+    quiet = CliRunner().invoke(main, args + ["--quiet"], env={"NO_COLOR": "1"})
+    assert quiet.exit_code == 0 and quiet.stderr == ""
