@@ -4,7 +4,8 @@ Run:  python benchmarks/bench_simulation.py [--repeat N]
 Runs data/scenarios/thesis-chapter7.toml (thesis Chapter 7: ramp 1 s, hold, all cylinders extending,
 the bucket valve shut at 3 s) on the bundled design with both mechanical formulations in the same
 process: the mass-matrix form M(q) qdd + h = tau (section 8.2) and the thesis's pad elements
-(section 5.3, 200 Hz).  Prints the best wall time of each over the repeats, the ratio, the RHS
+(section 5.3, 200 Hz).  Prints the best wall time of each over the repeats (and the least CPU time
+of a whole call, the steadier figure on a shared machine), the ratio, the RHS
 evaluations (including the finite-difference Jacobian columns), Jacobian evaluations and LU
 decompositions, and how far the two formulations' joint angles are apart.
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import time
 
 import numpy as np
 
@@ -21,12 +23,17 @@ from excavator_sizing import simulation as sim
 
 
 def run(design, scenario, formulation, repeat):
-    best = None
+    """Best run by wall time of the integration, and the least process CPU time of a whole call
+    (setup, integration and output; on a machine shared with other jobs the CPU time is the steadier
+    figure)."""
+    best, cpu = None, float("inf")
     for _ in range(repeat):
+        c0 = time.process_time()
         result = sim.simulate_excavator(design, scenario, formulation=formulation)
+        cpu = min(cpu, time.process_time() - c0)
         if best is None or result.run_time_s < best.run_time_s:
             best = result
-    return best
+    return best, cpu
 
 
 def main(argv=None):
@@ -36,16 +43,17 @@ def main(argv=None):
     design = es.load_design()
     scenario = sim.load_scenario()
     sim.simulate_excavator(design, scenario, t_end_s=0.05)  # warm-up: imports, caches
-    mm = run(design, scenario, "mass-matrix", args.repeat)
-    pads = run(design, scenario, "pads", args.repeat)
+    mm, mm_cpu = run(design, scenario, "mass-matrix", args.repeat)
+    pads, pads_cpu = run(design, scenario, "pads", args.repeat)
     print(f"scenario {scenario.name}: {scenario.t_end_s:g} s simulated, output every "
           f"{scenario.output_step_s * 1e3:g} ms, {os.cpu_count()} cores, best of {args.repeat}")
-    print(f"{'formulation':<12} {'wall [s]':>9} {'RHS evals':>10} {'Jacobians':>10} {'LU':>6} {'states':>7}  "
-          "tolerances")
-    for r, n in ((mm, 12), (pads, 30)):
+    print(f"load average {os.getloadavg()[0]:.1f} (wall times grow with it; CPU is the whole call's process time)")
+    print(f"{'formulation':<12} {'wall [s]':>9} {'CPU [s]':>8} {'RHS evals':>10} {'Jacobians':>10} {'LU':>6} "
+          f"{'states':>7}  tolerances")
+    for r, cpu, n in ((mm, mm_cpu, 12), (pads, pads_cpu, 30)):
         tol = r.tolerances
-        print(f"{r.formulation:<12} {r.run_time_s:9.3f} {r.n_rhs_evaluations:10d} {r.n_jacobian_evaluations:10d} "
-              f"{r.n_lu_decompositions:6d} {n:7d}  {tol['method']}, rtol {tol['rtol']:g}")
+        print(f"{r.formulation:<12} {r.run_time_s:9.3f} {cpu:8.3f} {r.n_rhs_evaluations:10d} "
+              f"{r.n_jacobian_evaluations:10d} {r.n_lu_decompositions:6d} {n:7d}  {tol['method']}, rtol {tol['rtol']:g}")
     print(f"ratio pads / mass-matrix: {pads.run_time_s / mm.run_time_s:.2f} in wall time, "
           f"{pads.n_rhs_evaluations / mm.n_rhs_evaluations:.2f} in RHS evaluations")
     target = 1.0
