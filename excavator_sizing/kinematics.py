@@ -10,9 +10,18 @@ Each cylinder is described by its two pins in the frames of the bodies they sit 
 thesis's trigonometric formulas (Eqs 5.4-5.23) become one vector formula for every cylinder. The
 bucket cylinder drives the four-bar D-L-K-G, solved exactly at every angle (the thesis holds its
 angles epsilon2, epsilon3 constant; they are not).
+
+Beside the vectorised functions lives their scalar fast path for one joint angle at a time (the ODE
+right-hand side of :mod:`excavator_sizing.simulation`): :func:`cylinder_drives` unpacks a design's
+cylinder geometry into plain floats once and :func:`cylinder_length_scalar` gives L_j, r_j = dL_j/dq_j
+and dr_j/dq_j.  tests/test_kinematics.py holds them equal to :func:`cylinder_lengths` and
+:func:`cylinder_jacobians` to 1e-12 (and dr/dq to central differences of the Jacobian).
 """
 
 from __future__ import annotations
+
+import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq
@@ -97,7 +106,7 @@ def fourbar_branch(design: Design) -> float:
 
     Chosen so that the quadrilateral K-L-D-G is convex at the bucket's nominal pose (the assembly
     the thesis's angle sum, Eq 5.17, describes); it is kept along the motion, since the drag-link
-    never passes a coupler toggle (checked in :func:`validate_geometry`).
+    never passes a coupler toggle (checked in :func:`excavator_sizing.validation.validate_geometry`).
     """
     lk = design.linkage
     d = np.array([design.links.arm.length_m, 0.0])
@@ -150,6 +159,12 @@ def _bucket_cylinder(design: Design, theta4):
     return length, jac, sin_mu
 
 
+def cylinder_geometry(design: Design, joint: str, theta_rad):
+    """One cylinder over angles of its own joint: length [m], dL/dtheta [m/rad] and the sine of the
+    smallest transmission angle of its drive, each (N,) for ``theta_rad`` (N,) [rad]."""
+    return _cylinder(design, joint, np.asarray(theta_rad, float))
+
+
 def _cylinder(design: Design, joint: str, theta):
     if joint == "bucket":
         return _bucket_cylinder(design, theta)
@@ -186,6 +201,97 @@ def transmission_sines(design: Design, q) -> np.ndarray:
     """Sine of the smallest transmission angle of each cylinder's drive, (N, 3)."""
     q = np.atleast_2d(np.asarray(q, float))
     return np.stack([_cylinder(design, j, q[:, i])[2] for i, j in enumerate(JOINTS)], axis=1)
+
+
+# ----------------------------------------------------------------------------- scalar fast path
+
+
+class CylinderDrive(NamedTuple):
+    """One cylinder's drive geometry as plain floats (from :func:`cylinder_drives`).
+
+    ``kind`` "pair": a cylinder across one revolute joint, ``constants`` (a, b, c0) of
+    L^2 = c0 + 2 (a cos(theta) + b sin(theta)) (Eqs 5.4-5.5, 5.10-5.11 in vector form).
+    ``kind`` "fourbar": the bucket cylinder on the four-bar D-L-K-G, ``constants`` (|CD| [m], L pin,
+    G pin (bucket frame), side link [m], coupler [m], assembly side, J pin) in the arm frame
+    (Eqs 5.15-5.23, solved exactly).
+    """
+
+    kind: str
+    constants: tuple
+
+
+def _pair_constants(fixed, moving, pivot):
+    """(a, b, c0) of L^2 = c0 + 2 (a cos(theta) + b sin(theta)) for a cylinder across one joint."""
+    wx, wy = pivot[0] - fixed[0], pivot[1] - fixed[1]
+    sx, sy = moving
+    return wx * sx + wy * sy, wy * sx - wx * sy, wx * wx + wy * wy + sx * sx + sy * sy
+
+
+def cylinder_drives(design: Design) -> tuple:
+    """The three cylinders' drive geometry (boom, arm, bucket) for :func:`cylinder_length_scalar`."""
+    out = []
+    for name in JOINTS:
+        cyl = getattr(design.cylinders, name)
+        if "linkage" in (cyl.barrel_pin.body, cyl.rod_pin.body):
+            arm_pin = cyl.barrel_pin if cyl.barrel_pin.body == "arm" else cyl.rod_pin
+            lk = design.linkage
+            out.append(CylinderDrive("fourbar", (
+                float(design.links.arm.length_m), tuple(float(v) for v in lk.arm_pin_m),
+                tuple(float(v) for v in lk.bucket_pin_m), float(lk.side_link_m), float(lk.coupler_m),
+                fourbar_branch(design), (float(arm_pin.x_m), float(arm_pin.y_m)))))
+            continue
+        prox = PROXIMAL[name]
+        fixed, moving = (cyl.barrel_pin, cyl.rod_pin) if cyl.barrel_pin.body == prox else (cyl.rod_pin, cyl.barrel_pin)
+        pivot = pivot_in_proximal(design, name)
+        out.append(CylinderDrive("pair", tuple(float(v) for v in _pair_constants(
+            (fixed.x_m, fixed.y_m), (moving.x_m, moving.y_m), (float(pivot[0]), float(pivot[1]))))))
+    return tuple(out)
+
+
+def cylinder_length_scalar(drive: CylinderDrive, theta: float):
+    """Pin-to-pin length L [m], r = dL/dtheta [m/rad] (r19-r21, Eqs 5.8, 5.14, 5.23) and dr/dtheta
+    [m/rad^2] of one cylinder at joint angle ``theta`` [rad], plain floats.
+
+    The same geometry as :func:`cylinder_lengths` / :func:`cylinder_jacobians`; dr/dtheta (which the
+    vectorised functions do not give) is analytic, for the bucket through the exact four-bar
+    velocity and acceleration analysis.
+    """
+    if drive.kind == "pair":
+        a, b, c0 = drive.constants
+        c, s = math.cos(theta), math.sin(theta)
+        acbs = a * c + b * s
+        length = math.sqrt(c0 + 2.0 * acbs)
+        r = (b * c - a * s) / length
+        return length, r, (-acbs - r * r) / length
+    arm_length, (lx, ly), (gx, gy), side_link, coupler, side, (jx, jy) = drive.constants
+    c, s = math.cos(theta), math.sin(theta)
+    rgx, rgy = c * gx - s * gy, s * gx + c * gy          # D -> G, arm frame
+    gpx, gpy = arm_length + rgx, rgy                     # G
+    ex, ey = gpx - lx, gpy - ly                          # L -> G
+    dist = math.hypot(ex, ey)
+    along = (side_link * side_link - coupler * coupler + dist * dist) / (2.0 * dist)
+    half = math.sqrt(max(side_link * side_link - along * along, 0.0))
+    ux, uy = ex / dist, ey / dist
+    kx = lx + along * ux - side * half * uy               # K (Eqs 5.15-5.19, solved exactly)
+    ky = ly + along * uy + side * half * ux
+    klx, kly = kx - lx, ky - ly
+    kgx, kgy = kx - gpx, ky - gpy
+    num = rgx * kgy - rgy * kgx
+    den = klx * kgy - kly * kgx
+    omega = num / den                                    # angular rate of L-K per unit theta
+    dkx, dky = -omega * kly, omega * klx                 # dK/dtheta
+    # d/dtheta of num and den: dG = perp(rg), d(K - G) = dK - perp(rg), d(K - L) = dK
+    dkgx, dkgy = dkx + rgy, dky - rgx
+    dnum = (-rgy) * kgy - rgx * kgx + (rgx * dkgy - rgy * dkgx)
+    dden = (dkx * kgy - dky * kgx) + (klx * dkgy - kly * dkgx)
+    domega = (dnum * den - num * dden) / (den * den)
+    ddkx = -domega * kly - omega * omega * klx           # d2K/dtheta2
+    ddky = domega * klx - omega * omega * kly
+    cx, cy = kx - jx, ky - jy                            # J -> K: the bucket cylinder
+    length = math.hypot(cx, cy)
+    r = (cx * dkx + cy * dky) / length
+    dr = (dkx * dkx + dky * dky + cx * ddkx + cy * ddky - r * r) / length
+    return length, r, dr
 
 
 # ----------------------------------------------------------------------------- joint ranges
@@ -348,42 +454,3 @@ def link_points(design: Design, q) -> dict[str, np.ndarray]:
         for end, pin in (("barrel", cyl.barrel_pin), ("rod", cyl.rod_pin)):
             pts[f"{j}_{end}"] = pts["K"] if pin.body == "linkage" else place(pin.body, (pin.x_m, pin.y_m))
     return pts
-
-
-# ----------------------------------------------------------------------------- validation
-
-
-def validate_geometry(design: Design) -> None:
-    """Raise DesignError for geometry that cannot close or ranges that cross a dead point."""
-    lk = design.linkage
-    if lk is not None:
-        dl = np.hypot(lk.arm_pin_m[0] - design.links.arm.length_m, lk.arm_pin_m[1])
-        gd = np.hypot(*lk.bucket_pin_m)
-        lg_min, lg_max = abs(gd - dl), gd + dl
-        if lk.side_link_m + lk.coupler_m <= lg_min:
-            raise DesignError("linkage.coupler_mm", "side link + coupler are too short to reach G from L at any bucket angle; lengthen them")
-        if abs(lk.side_link_m - lk.coupler_m) >= lg_max:
-            raise DesignError("linkage.coupler_mm", "side link and coupler differ by more than L-G can span; the four-bar cannot close")
-    for i, j in enumerate(JOINTS):
-        explicit = design.joints.explicit_ranges_rad[i]
-        if explicit is None:
-            derived_range(design, j, design.joints.nominal_rad[i])
-            continue
-        lo, hi = explicit
-        grid = np.linspace(lo, hi, 2001)
-        cyl = getattr(design.cylinders, j)
-        length, jac, sin_mu = _cylinder(design, j, grid)
-        if j == "bucket" and lk is not None and np.any(fourbar_joint(design, grid)[3] < 0):
-            raise DesignError(f"joints.{j}.max_deg", "the bucket four-bar cannot close over this range; narrow the range or fix [linkage]")
-        tol = 1e-9
-        bad = (length < cyl.closed_length_m - tol) | (length > cyl.extended_length_m + tol)
-        bad |= sin_mu < np.sin(design.joints.min_transmission_angle_rad)
-        end = "min_deg" if bad[0] and not bad[-1] else "max_deg"
-        if length.min() < cyl.closed_length_m - tol or length.max() > cyl.extended_length_m + tol:
-            raise DesignError(f"joints.{j}.{end}",
-                              f"over this range the {j} cylinder would need {length.min()*1e3:.1f}-{length.max()*1e3:.1f} mm "
-                              f"pin to pin but it spans {cyl.closed_length_m*1e3:.1f}-{cyl.extended_length_m*1e3:.1f} mm; "
-                              "narrow the range or change the stroke")
-        if np.any(np.sign(jac) != np.sign(jac[0])) or sin_mu.min() < np.sin(design.joints.min_transmission_angle_rad):
-            raise DesignError(f"joints.{j}.{end}",
-                              "this range reaches a linkage dead point (transmission angle below joints.min_transmission_angle_deg); narrow the range")
