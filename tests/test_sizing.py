@@ -147,6 +147,11 @@ def envelope_forces(design, motions):
     return out
 
 
+@pytest.fixture(scope="module")
+def loads(design, motions):
+    return my_loads(design, motions)
+
+
 def push_pull(f):
     return float(max(np.max(f), 0.0)), float(max(np.max(-f), 0.0))
 
@@ -162,6 +167,70 @@ def my_peak_pressure(f, d, rod, rule):
     if rule == "full":
         return max(push, pull) / piston_area(d)
     return max(push / piston_area(d), pull / annulus_area(d, rod))
+
+
+# load classes, held-load limit, two-edge valve (issue 8), rebuilt here from their definitions
+HOLDING_SPEED = RAW["sizing"]["holding_speed_mm_s"] * 1e-3  # [m/s]
+P_HELD = RAW["valves"]["max_pressure_mpa"] * 1e6 / RAW["sizing"]["counterbalance_ratio"]  # relief / ratio [Pa]
+VAPOUR = RAW["fluid"]["vapour_pressure_kpa"] * 1e3  # gauge [Pa]
+
+
+def my_classes(f, v, holding_speed=HOLDING_SPEED):
+    """(driving, held, overrunning) masks from the sign of F v: driving F v > 0; holding |v| below the
+    holding speed or F v == 0; overrunning F v < 0 while moving; held = holding or overrunning."""
+    fv = f * v
+    holding = (np.abs(v) < holding_speed) | (fv == 0.0)
+    driving = (fv > 0.0) & ~holding
+    return driving, ~driving, (fv < 0.0) & ~holding
+
+
+def my_bore(push, pull, rod, p, rule):
+    """Closed form of Eq 6.29 at pressure p; NaN where the rod-sized piston already carries the load."""
+    if rule == "full":
+        d = math.sqrt(4 * max(push, pull) / (math.pi * p))
+        return d if d > 0 else math.nan
+    if pull <= 0 and math.sqrt(4 * push / (math.pi * p)) <= rod:
+        return math.nan
+    return closed_form_bore(push, pull, rod, p, rule)
+
+
+def my_two_edge_pressures(f, v, ps, ap, ar):
+    """Chamber pressures (p_A, p_B) of a matched 4-way valve, derived by hand (tank at 0 gauge).
+
+    Extending: A_p v = C a sqrt(2 (p_s - p_A) / rho), A_r v = C a sqrt(2 p_B / rho), so
+    p_s - p_A = phi^2 p_B (phi = A_p / A_r); with p_A A_p - p_B A_r = F:
+    p_B = (p_s A_p - F) / (phi^2 A_p + A_r). Retracting (P->B, A->T): p_s - p_B = p_A / phi^2, so
+    p_A = (F + p_s A_r) / (A_p + A_r / phi^2). Checked against a numerical solve in test_hydraulics.
+    """
+    phi2 = (ap / ar) ** 2
+    pb_e = (ps * ap - f) / (phi2 * ap + ar)
+    pa_r = (f + ps * ar) / (ap + ar / phi2)
+    ext = v >= 0
+    return np.where(ext, ps - phi2 * pb_e, pa_r), np.where(ext, pb_e, ps - pa_r / phi2)
+
+
+def my_split(design, motions, joint_index, keys=None):
+    """(F, v) concatenated over the sizing envelope for one cylinder, F = tau / r, v = r qd."""
+    keys = sz.sized_cases(design) if keys is None else keys
+    i = joint_index
+    f = np.concatenate([motions[k].torque_nm[:, i] / motions[k].jacobian_m_per_rad[:, i] for k in keys])
+    v = np.concatenate([motions[k].jacobian_m_per_rad[:, i] * motions[k].qd[:, i] for k in keys])
+    return f, v
+
+
+def my_loads(design, motions):
+    """Per cylinder: driving (push, pull) and held (push, pull) peaks over the envelope, from my classes."""
+    out = {}
+    for i, j in enumerate(JOINTS):
+        f, v = my_split(design, motions, i)
+        driving, held, _ = my_classes(f, v)
+        out[j] = push_pull(np.where(driving, f, 0.0)) + push_pull(np.where(held, f, 0.0))
+    return out
+
+
+def my_optimal_bore(loads, rod, ps, rule):
+    push, pull, push_h, pull_h = loads
+    return float(np.fmax(my_bore(push, pull, rod, ps, rule), my_bore(push_h, pull_h, rod, P_HELD, rule)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -253,9 +322,23 @@ def test_case_endpoints_rejects_a_bad_case(design):
 
 @pytest.mark.parametrize("load", sz.LOADS)
 def test_err_and_ree_are_time_reverses(design, motions, load):
-    """q_ERR(t) = q_REE(T - t), qd flips sign, qdd is the same; the torque (M qdd + C(qd, qd) + g
-    + soil(q)) is even in qd, so tau_ERR(t) = tau_REE(T - t), and the peaks are equal."""
+    """q_ERR(t) = q_REE(T - t), qd flips sign, qdd is the same. In free space the torque
+    (M qdd + C(qd, qd) + g) is even in qd, so tau_ERR(t) = tau_REE(T - t), and the peaks are equal.
+    Digging: the resistive soil reaction opposes the tip's velocity (issue 8), so it is odd in qd and
+    the mirror holds for the free-space part only: tau_dig - tau_free flips sign under the reversal."""
     a, b = motions[(load, "ERR")], motions[(load, "REE")]
+    if load == "digging":
+        fa, fb = motions[("free", "ERR")], motions[("free", "REE")]
+        rev = slice(None, None, -1)
+        np.testing.assert_allclose(a.tip_force_n, -b.tip_force_n[rev], rtol=0, atol=1e-9 * np.abs(a.tip_force_n).max())
+        for k in range(3):
+            soil_a = a.torque_nm[:, k] - fa.torque_nm[:, k]
+            soil_b = b.torque_nm[:, k] - fb.torque_nm[:, k]
+            scale = np.abs(a.torque_nm[:, k]).max()
+            assert np.abs(soil_a).max() > 1e-3 * scale  # the soil does load this joint
+            np.testing.assert_allclose(soil_a, -soil_b[rev], rtol=0, atol=1e-9 * scale)
+            np.testing.assert_allclose(fa.torque_nm[:, k], fb.torque_nm[rev, k], rtol=0, atol=1e-9 * scale)
+        return
     rev = slice(None, None, -1)
     scale_q = np.abs(a.q).max()
     np.testing.assert_allclose(a.q, b.q[rev], rtol=0, atol=1e-12 * scale_q)
@@ -270,6 +353,10 @@ def test_err_and_ree_are_time_reverses(design, motions, load):
 
 def test_sweep_reports_equal_err_ree_peaks_and_my_peaks(design, motions, result):
     by = {(r["load"], r["case"]): r for r in result.sweep}
+    bores = [r["catalogue_bore_mm"] * 1e-3 for r in result.cylinders]
+    rods = [c.rod_m for c in design.cylinders]
+    ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
+    pump_peak = {}
     assert set(by) == {(load, c) for load in sz.LOADS for c in sz.MOTION_CASES}
     for j in JOINTS:
         e, r = by[("free", "ERR")][f"{j}_peak_torque_Nm"], by[("free", "REE")][f"{j}_peak_torque_Nm"]
@@ -280,14 +367,26 @@ def test_sweep_reports_equal_err_ree_peaks_and_my_peaks(design, motions, result)
             assert row[f"{j}_peak_torque_Nm"] == pytest.approx(np.abs(m.torque_nm[:, i]).max(), rel=1e-12)
             f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
             assert row[f"{j}_peak_force_N"] == pytest.approx(np.abs(f).max(), rel=1e-12)
-        total = np.abs(m.torque_nm * m.qd).sum(axis=1)
-        assert row["peak_total_power_W"] == pytest.approx(total.max(), rel=1e-12)
-    # the critical case of each load is the one with the largest peak total power
+        jp = m.torque_nm * m.qd
+        assert row["peak_total_power_W"] == pytest.approx(np.abs(jp).sum(axis=1).max(), rel=1e-12)  # Eq 6.22
+        assert row["peak_total_power_positive_W"] == pytest.approx(np.maximum(jp, 0).sum(axis=1).max(), rel=1e-12)
+        assert row["bores"] == "sized"
+        # hydraulic basis with the sized (catalogue) bores the rows name: p_s sum |A_filled v| / eta
+        v = m.jacobian_m_per_rad * m.qd
+        flow = sum(np.abs(np.where(v[:, i] >= 0, piston_area(bores[i]), annulus_area(bores[i], rods[i])) * v[:, i])
+                   for i in range(3))
+        pump_peak[key] = float((ps * flow / eta).max())
+        assert row["peak_pump_power_W"] == pytest.approx(pump_peak[key], rel=1e-12)
+    # the critical case of each load is the one with the largest peak power on the gated basis
+    # (hydraulic), peaks within 1e-9 relative being a tie won by the first in Table 6.4 order
+    assert design.sizing.power_basis == "hydraulic"
     for load in sz.LOADS:
+        peaks = [pump_peak[(load, c)] for c in sz.MOTION_CASES]
+        top = max(peaks)
+        best = next(c for c, x in zip(sz.MOTION_CASES, peaks) if x >= top * (1 - 1e-9))
         rows = [r for r in result.sweep if r["load"] == load]
-        best = max(rows, key=lambda r: r["peak_total_power_W"])
-        assert [r["case"] for r in rows if r["critical"]] == [best["case"]]
-        assert result.critical[load] == best["case"]
+        assert [r["case"] for r in rows if r["critical"]] == [best]
+        assert result.critical[load] == best
 
 
 # --------------------------------------------------------------------------------------------
@@ -365,101 +464,134 @@ def test_timeseries_pressures_valve_drops_and_flows(design, motions, rule):
         assert {-1.0, 1.0} <= signs  # both the piston and the annulus branch are exercised
 
 
-def test_undersized_design_bores_give_negative_valve_drops_never_nan(design, motions):
-    """The reference design's own 63.5 mm bores do not hold the digging load of the bucket
-    cylinder: its valve drop goes negative; nothing downstream is NaN."""
-    cols = sz.timeseries(design, motions[("digging", "EEE")])
+def test_undersized_design_bores_give_negative_valve_drops_never_nan(design, motions, loads):
+    """A 2 in (50.8 mm) bucket bore does not hold the bucket's driving digging push (38 kN needs
+    more than p_s over its piston): its valve drop goes negative; nothing downstream is NaN.
+    (The reference design's own 63.5 mm bores now hold every driving load: the resistive soil no
+    longer loads the bucket at rest at its dead point.)"""
+    push = loads["bucket"][0]
+    assert push / piston_area(0.0635) <= design.pump.supply_pressure_pa < push / piston_area(0.0508)
+    cols = sz.timeseries(design, motions[("digging", "EEE")], [0.0635, 0.0635, 0.0508])
     assert cols["bucket_valve_drop_Pa"].min() < 0
     for name, arr in cols.items():
-        assert np.all(np.isfinite(arr)), name
+        if name.endswith("_load_class"):
+            assert set(arr) <= {"driving", "holding", "overrunning"}, name
+        else:
+            assert np.all(np.isfinite(arr)), name
 
 
 # --------------------------------------------------------------------------------------------
 # bores (Eq 6.29)
 # --------------------------------------------------------------------------------------------
-def test_envelope_peak_forces_match_my_rebuild(result, envelope_forces):
+def test_envelope_peak_forces_match_my_rebuild(design, motions, result, loads, envelope_forces):
+    """Peak driving and held forces against my own classification by the sign of F v."""
     for i, j in enumerate(JOINTS):
-        push, pull = push_pull(envelope_forces[j])
+        push, pull, push_h, pull_h = loads[j]
         row = result.cylinders[i]
         assert row["cylinder"] == j
         assert row["peak_push_force_N"] == pytest.approx(push, rel=1e-12)
         assert row["peak_pull_force_N"] == pytest.approx(pull, rel=1e-12)
         assert row["peak_force_N"] == pytest.approx(max(push, pull), rel=1e-12)
+        assert row["peak_held_push_force_N"] == pytest.approx(push_h, rel=1e-12)
+        assert row["peak_held_pull_force_N"] == pytest.approx(pull_h, rel=1e-12)
+        # every sample is in one of the two sets, so together they give the envelope's peaks
+        assert max(push, push_h) == pytest.approx(push_pull(envelope_forces[j])[0], rel=1e-15)
+        assert max(pull, pull_h) == pytest.approx(push_pull(envelope_forces[j])[1], rel=1e-15)
+        assert row["peak_compression_force_N"] == pytest.approx(push_pull(envelope_forces[j])[0], rel=1e-15)
 
 
-def test_optimal_bore_puts_peak_pressure_on_supply_working_area_rule(design, result, envelope_forces):
+def _peak_ratio(loads, d, rod, ps, rule):
+    """max(driving peak pressure / p_s, held peak pressure / p_held) at bore d: 1 at the optimum."""
+    push, pull, push_h, pull_h = loads
+    if rule == "full":
+        return max(max(push, pull) / piston_area(d) / ps, max(push_h, pull_h) / piston_area(d) / P_HELD)
+    return max(max(push / piston_area(d), pull / annulus_area(d, rod)) / ps,
+               max(push_h / piston_area(d), pull_h / annulus_area(d, rod)) / P_HELD)
+
+
+@pytest.mark.parametrize("rule", sz.AREA_RULES)
+def test_optimal_bore_puts_the_governing_peak_pressure_on_its_limit(design, result, loads, rule):
+    """Eq 6.29 on the driving loads at p_s and on the held loads at relief / ratio: the optimum is
+    the larger of the two closed forms, where the governing peak pressure equals its limit."""
     ps = design.pump.supply_pressure_pa
+    key = "optimal_bore_mm" if rule == "working" else "optimal_bore_full_area_mm"
     for i, j in enumerate(JOINTS):
         rod = getattr(design.cylinders, j).rod_m
-        f = envelope_forces[j]
-        push, pull = push_pull(f)
-        d = result.cylinders[i]["optimal_bore_mm"] * 1e-3
+        d = result.cylinders[i][key] * 1e-3
         assert d > rod
-        # max(push / A_p, pull / A_annulus) at the optimum is the supply pressure (issue: 1e-6)
-        peak = max(push / piston_area(d), pull / annulus_area(d, rod))
-        assert peak == pytest.approx(ps, rel=1e-6)
-        # and the bore equals the closed form of Eq 6.29 with the working areas
-        assert d == pytest.approx(closed_form_bore(push, pull, rod, ps, "working"), rel=1e-9)
+        assert d == pytest.approx(my_optimal_bore(loads[j], rod, ps, rule), rel=1e-12)
+        assert _peak_ratio(loads[j], d, rod, ps, rule) == pytest.approx(1.0, rel=1e-6)  # issue: 1e-6
         # any smaller bore is undersized, any larger oversized
-        assert my_peak_pressure(f, d * (1 - 1e-6), rod, "working") > ps
-        assert my_peak_pressure(f, d * (1 + 1e-6), rod, "working") < ps
+        assert _peak_ratio(loads[j], d * (1 - 1e-6), rod, ps, rule) > 1
+        assert _peak_ratio(loads[j], d * (1 + 1e-6), rod, ps, rule) < 1
+        if rule == "working":
+            push, pull, push_h, pull_h = loads[j]
+            d_drive, d_hold = my_bore(push, pull, rod, ps, rule), my_bore(push_h, pull_h, rod, P_HELD, rule)
+            assert result.cylinders[i]["optimal_bore_driving_mm"] * 1e-3 == pytest.approx(d_drive, rel=1e-12, nan_ok=True)
+            assert result.cylinders[i]["optimal_bore_holding_mm"] * 1e-3 == pytest.approx(d_hold, rel=1e-12, nan_ok=True)
+            assert result.cylinders[i]["sized_by"] == ("holding" if d_hold > d_drive else "driving")
+        else:
+            # the annulus rule never needs a smaller bore than the full-area rule
+            assert result.cylinders[i]["optimal_bore_mm"] >= result.cylinders[i]["optimal_bore_full_area_mm"] * (1 - 1e-12)
 
 
-def test_optimal_bore_full_area_rule_is_the_closed_form(design, result, envelope_forces):
+def test_braking_loads_do_not_size_the_bore(design, loads, envelope_forces):
+    """Issue 8: a held (overrunning) load is judged at relief / ratio, not at p_s. The arm's largest
+    pull (about 44 kN) is a braking load: sized at p_s it would ask for a bigger bore than the one
+    the held-load limit asks; over the annulus it needs more than the full-area rule."""
     ps = design.pump.supply_pressure_pa
-    for i, j in enumerate(JOINTS):
-        f = envelope_forces[j]
-        d = result.cylinders[i]["optimal_bore_full_area_mm"] * 1e-3
-        assert np.abs(f).max() / piston_area(d) == pytest.approx(ps, rel=1e-6)
-        assert d == pytest.approx(math.sqrt(4 * np.abs(f).max() / (math.pi * ps)), rel=1e-9)
-        # the annulus rule never needs a smaller bore than the full-area rule
-        assert result.cylinders[i]["optimal_bore_mm"] >= result.cylinders[i]["optimal_bore_full_area_mm"] * (1 - 1e-12)
-
-
-def test_boom_pulls_hardest_so_the_annulus_rule_gives_a_larger_bore(result):
-    """Erratum 10: the boom's critical load is a pull; over the annulus it needs a bigger bore."""
-    boom = result.cylinders[0]
-    assert boom["peak_pull_force_N"] > boom["peak_push_force_N"]
-    assert boom["optimal_bore_mm"] > boom["optimal_bore_full_area_mm"] * 1.05
+    rod = design.cylinders.arm.rod_m
+    push, pull, push_h, pull_h = loads["arm"]
+    assert pull_h > 10 * pull and pull_h == pytest.approx(push_pull(envelope_forces["arm"])[1], rel=1e-15)
+    as_if_driving = closed_form_bore(push, pull_h, rod, ps, "working")
+    assert as_if_driving > my_optimal_bore(loads["arm"], rod, ps, "working") * 1.05
+    assert my_optimal_bore(loads["arm"], rod, ps, "working") > my_optimal_bore(loads["arm"], rod, ps, "full") * 1.05
+    # the boom never pulls while driving its load (erratum 10's pull was the soil at rest and braking)
+    assert loads["boom"][1] == 0.0
 
 
 @pytest.mark.parametrize("series", ["imperial", "iso3320"])
 def test_catalogue_bore_is_the_smallest_catalogue_entry_at_or_above_the_optimum(series):
     design = load_design(overrides=[f"sizing.bore_catalogue={series}"]) if series != "imperial" else load_design()
     res = sz.size_design(design)
+    ms = {(load, case): sz.case_motion(design, case, load) for load, case in sz.sized_cases(design)}
+    mine = my_loads(design, ms)
     sizes = read_catalogue("bores.csv", series)
+    ps = design.pump.supply_pressure_pa
     for i, j in enumerate(JOINTS):
         row = res.cylinders[i]
         rod = getattr(design.cylinders, j).rod_m
-        expected = smallest_at_or_above(row["optimal_bore_mm"] * 1e-3, sizes, above=rod)
+        expected = smallest_at_or_above(my_optimal_bore(mine[j], rod, ps, "working"), sizes, above=rod)
         assert row["bore_catalogue"] == series
         assert row["catalogue_bore_mm"] == pytest.approx(expected * 1e3, rel=1e-15)
         assert row["catalogue_bore_in"] == pytest.approx(expected / 0.0254, rel=1e-12)
         assert any(abs(row["catalogue_bore_mm"] - s * 1e3) < 1e-9 for s in sizes)
-        # at the catalogue bore the peak pressure (working rule) is within the supply
-        assert row["peak_pressure_at_catalogue_bore_Pa"] <= design.pump.supply_pressure_pa
-    if series == "iso3320":
-        assert [r["catalogue_bore_mm"] for r in res.cylinders] == pytest.approx([63.0, 80.0, 80.0])
-    else:
-        assert [r["catalogue_bore_in"] for r in res.cylinders] == pytest.approx([2.5, 2.75, 3.0])
+        # at the catalogue bore the driving loads are within the supply, the held ones within relief / ratio
+        assert row["peak_pressure_at_catalogue_bore_Pa"] <= ps
+        assert row["peak_held_pressure_at_catalogue_bore_Pa"] <= P_HELD
+        assert _peak_ratio(mine[j], expected, rod, ps, "working") <= 1.0
 
 
-def test_peak_pressure_curve_is_monotone_and_crosses_the_supply_at_the_optimum(design, result, envelope_forces):
+def test_peak_pressure_curve_is_monotone_and_crosses_the_limit_at_the_optimum(design, result, loads):
     ps = design.pump.supply_pressure_pa
     for i, j in enumerate(JOINTS):
         rod = getattr(design.cylinders, j).rod_m
+        push, pull, push_h, pull_h = loads[j]
         curve = result.bore_curves[j]
-        d, p, pf = curve["bore_m"], curve["peak_pressure_pa"], curve["peak_pressure_full_area_pa"]
+        d, p, pf, ph = curve["bore_m"], curve["peak_pressure_pa"], curve["peak_pressure_full_area_pa"], curve["peak_held_pressure_pa"]
         assert np.all(np.diff(d) > 0)
-        assert np.all(np.diff(p) < 0) and np.all(np.diff(pf) < 0)
-        mine = np.array([my_peak_pressure(envelope_forces[j], x, rod, "working") for x in d])
-        np.testing.assert_allclose(p, mine, rtol=1e-12)
+        assert np.all(np.diff(p) < 0) and np.all(np.diff(pf) < 0) and np.all(np.diff(ph) < 0)
+        np.testing.assert_allclose(p, np.maximum(push / piston_area(d), pull / annulus_area(d, rod)), rtol=1e-12)
+        np.testing.assert_allclose(pf, max(push, pull) / piston_area(d), rtol=1e-12)
+        np.testing.assert_allclose(ph, np.maximum(push_h / piston_area(d), pull_h / annulus_area(d, rod)), rtol=1e-12)
+        assert curve["held_pressure_limit_pa"] == pytest.approx(P_HELD, rel=1e-15)
+        ratio = np.maximum(p / ps, ph / P_HELD)
         d_opt = result.cylinders[i]["optimal_bore_mm"] * 1e-3
         assert d[0] < d_opt < d[-1]
-        assert np.all(p[d < d_opt] > ps) and np.all(p[d > d_opt] < ps)
+        assert np.all(ratio[d < d_opt] > 1) and np.all(ratio[d > d_opt] < 1)
         # linear interpolation of the curve's crossing lands on the optimum to the grid's accuracy
         k = np.searchsorted(d, d_opt)
-        d_cross = d[k - 1] + (ps - p[k - 1]) * (d[k] - d[k - 1]) / (p[k] - p[k - 1])
+        d_cross = d[k - 1] + (1 - ratio[k - 1]) * (d[k] - d[k - 1]) / (ratio[k] - ratio[k - 1])
         assert d_cross == pytest.approx(d_opt, rel=(d[k] - d[k - 1]) / d_opt)
 
 
