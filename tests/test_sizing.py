@@ -609,22 +609,36 @@ def test_optimal_bore_function_direct():
 # --------------------------------------------------------------------------------------------
 # valve ports (Eq 6.33)
 # --------------------------------------------------------------------------------------------
-def my_demand(design, motions, bores):
-    """Per cylinder, |Q| and dp_v over the sizing envelope with the given bores, computed here."""
+def my_demand(design, motions, bores, keys=None):
+    """Per cylinder, the port demand over the sizing envelope with the given bores, computed here.
+
+    Returns {joint: {"single-orifice": (|Q|, p_s - |dp|), "two-edge": (Q_in, p_s - p_in)}}: Eq 6.33
+    over the driving samples; two edges over the driving samples and the overrunning samples whose
+    meter-in chamber stays above the vapour pressure (the others need a load-holding valve). Flows
+    of the samples left out are set to 0 (they ask nothing of the port).
+    """
     ps = design.pump.supply_pressure_pa
     out = {}
     for i, j in enumerate(JOINTS):
         rod = getattr(design.cylinders, j).rod_m
         ap, aa = piston_area(bores[i]), annulus_area(bores[i], rod)
-        qs, dps = [], []
-        for k in sz.sized_cases(design):
-            m = motions[k]
-            f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
-            v = m.jacobian_m_per_rad[:, i] * m.qd[:, i]
-            qs.append(np.abs(np.where(v >= 0, ap, aa) * v))
-            dps.append(ps - np.abs(f / np.where(f >= 0, ap, aa)))
-        out[j] = (np.concatenate(qs), np.concatenate(dps))
+        f, v = my_split(design, motions, i, keys)
+        driving, _, overrunning = my_classes(f, v)
+        q = np.abs(np.where(v >= 0, ap, aa) * v)
+        pa, pb = my_two_edge_pressures(f, v, ps, ap, aa)
+        p_in = np.where(v >= 0, pa, pb)
+        metered = driving | (overrunning & (p_in >= VAPOUR))
+        out[j] = {"single-orifice": (np.where(driving, q, 0.0), ps - np.abs(f / np.where(f >= 0, ap, aa))),
+                  "two-edge": (np.where(metered, q, 0.0), ps - p_in)}
     return out
+
+
+def my_port_area(q, dp, cd, rho, margin):
+    """Smallest area with |Q| <= (1 - m) C_d A sqrt(2 dp / rho) at every sample that passes flow."""
+    use = q > 0
+    if np.any(dp[use] <= 0):
+        return math.inf
+    return float(np.max(q[use] / ((1 - margin) * cd * np.sqrt(2 * dp[use] / rho))))
 
 
 def test_port_radius_is_the_smallest_under_the_characteristic_with_margin(design, result, motions):
@@ -632,28 +646,50 @@ def test_port_radius_is_the_smallest_under_the_characteristic_with_margin(design
     bores = [r["catalogue_bore_mm"] * 1e-3 for r in result.cylinders]
     demand = my_demand(design, motions, bores)
     ports = read_catalogue("ports.csv", design.sizing.port_catalogue)
+    assert design.sizing.port_model == "two-edge"
 
     def worst(q, dpv, r):
-        qv = cd * math.pi * r**2 * np.sqrt(2 * dpv / rho)
-        return float(np.max(q / ((1 - margin) * qv)))
+        use = q > 0
+        qv = cd * math.pi * r**2 * np.sqrt(2 * dpv[use] / rho)
+        return float(np.max(q[use] / ((1 - margin) * qv)))
 
     for i, j in enumerate(JOINTS):
-        q, dpv = demand[j]
-        assert dpv.min() > 0  # sized (catalogue) bores always leave pressure across the valve
-        r_opt = result.cylinders[i]["optimal_port_radius_mm"] * 1e-3
-        assert worst(q, dpv, r_opt) == pytest.approx(1.0, rel=1e-9)
-        assert worst(q, dpv, r_opt * (1 - 1e-6)) > 1.0  # a hair smaller: some sample exceeds
-        assert worst(q, dpv, r_opt * (1 + 1e-6)) < 1.0
-        assert result.cylinders[i]["peak_flow_m3_s"] == pytest.approx(q.max(), rel=1e-12)
+        row = result.cylinders[i]
+        for model, key in (("two-edge", "optimal_port_radius_two_edge_mm"),
+                           ("single-orifice", "optimal_port_radius_single_orifice_mm")):
+            q, dpv = demand[j][model]
+            assert dpv[q > 0].min() > 0  # sized (catalogue) bores always leave pressure across the valve
+            r_opt = row[key] * 1e-3
+            assert r_opt == pytest.approx(math.sqrt(my_port_area(q, dpv, cd, rho, margin) / math.pi), rel=1e-12)
+            assert worst(q, dpv, r_opt) == pytest.approx(1.0, rel=1e-9)
+            assert worst(q, dpv, r_opt * (1 - 1e-6)) > 1.0  # a hair smaller: some sample exceeds
+            assert worst(q, dpv, r_opt * (1 + 1e-6)) < 1.0
+        # the two edges in series always need more area than one orifice at the same flow
+        assert row["optimal_port_radius_two_edge_mm"] > row["optimal_port_radius_single_orifice_mm"]
+        r_opt = row["optimal_port_radius_mm"] * 1e-3
+        assert r_opt == row["optimal_port_radius_two_edge_mm"] * 1e-3 and row["port_model"] == "two-edge"
+        f, v = my_split(design, motions, i)
+        assert row["peak_flow_m3_s"] == pytest.approx(
+            np.abs(np.where(v >= 0, piston_area(bores[i]), annulus_area(bores[i], getattr(design.cylinders, j).rod_m)) * v).max(),
+            rel=1e-12)
         d_port = smallest_at_or_above(2 * r_opt, ports)
-        assert result.cylinders[i]["catalogue_port_diameter_mm"] == pytest.approx(d_port * 1e3, rel=1e-15)
-        assert result.cylinders[i]["catalogue_port_diameter_in"] == pytest.approx(d_port / 0.0254, rel=1e-12)
+        assert row["catalogue_port_diameter_mm"] == pytest.approx(d_port * 1e3, rel=1e-15)
+        assert row["catalogue_port_diameter_in"] == pytest.approx(d_port / 0.0254, rel=1e-12)
         # the plotted characteristic of the optimal port is Eq 6.33
         vc = result.valve_curves[j]
         np.testing.assert_allclose(vc["characteristic_optimal_m3_s"],
                                    cd * math.pi * r_opt**2 * np.sqrt(2 * vc["characteristic_drop_pa"] / rho), rtol=1e-13)
-    # the thesis's answer, 1/8 in, is what the catalogue gives for all three
-    assert [r["catalogue_port_diameter_in"] for r in result.cylinders] == pytest.approx([0.125] * 3)
+
+
+def test_single_orifice_port_model_is_eq_6_33_on_driving_samples(design, motions):
+    res = sz.size_design(load_design(overrides=["sizing.port_model=single-orifice"]))
+    cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
+    demand = my_demand(design, motions, [r["catalogue_bore_mm"] * 1e-3 for r in res.cylinders])
+    for i, j in enumerate(JOINTS):
+        q, dpv = demand[j]["single-orifice"]
+        assert res.cylinders[i]["port_model"] == "single-orifice"
+        assert res.cylinders[i]["optimal_port_radius_mm"] * 1e-3 == pytest.approx(
+            math.sqrt(my_port_area(q, dpv, cd, rho, margin) / math.pi), rel=1e-12)
 
 
 def test_valve_required_area_has_no_answer_without_pressure():
@@ -690,6 +726,7 @@ def test_euler_buckling_at_full_extension(design, result, envelope_forces):
     e = RAW["sizing"]["rod_elastic_modulus_gpa"] * 1e9
     sf = RAW["sizing"]["buckling_safety_factor"]
     flagged = {f["cylinder"] for f in result.flags if f["kind"] == "buckling"}
+    mine = set()
     for i, j in enumerate(JOINTS):
         c = RAW["cylinders"][j]
         length = 1e-3 * (c["bracket_head_mm"] + c["end_cap_head_mm"] + c["barrel_length_mm"] + c["end_cap_rod_mm"]
@@ -701,7 +738,9 @@ def test_euler_buckling_at_full_extension(design, result, envelope_forces):
         assert row["buckling_load_N"] == pytest.approx(p_cr, rel=1e-12)
         assert row["buckling_factor"] == pytest.approx(p_cr / push, rel=1e-12)
         assert (j in flagged) == (p_cr / push < sf)
-    assert flagged == {"arm", "bucket"}  # boom 6.8, arm 2.6, bucket 1.5 against 3.5
+        mine.add(j) if p_cr / push < sf else None
+    # (boom 1.7 and bucket 2.3 against 3.5: the compression includes braking loads and the digging push)
+    assert flagged == mine and mine
     # the flags follow the safety factor
     low = sz.size_design(load_design(overrides=["sizing.buckling_safety_factor=1.2"]))
     assert not any(f["kind"] == "buckling" for f in low.flags)
@@ -718,16 +757,26 @@ BIG = ([f"cylinders.{j}.bore_mm=101.6" for j in JOINTS] + [f"cylinders.{j}.rod_m
 
 def _check_rows_consistent(chk):
     for row in chk.limits:
-        assert set(row) >= {"name", "value", "limit", "unit", "margin", "passed", "message"}
+        assert set(row) >= {"id", "name", "value", "limit", "unit", "margin", "passed", "message"}
         if row["value"] is None:
             assert row["passed"] is False and row["margin"] is None
             continue
-        if "buckling" in row["name"]:
-            assert row["margin"] == pytest.approx((row["value"] - row["limit"]) / row["limit"], rel=1e-12)
-            assert row["passed"] == (row["value"] >= row["limit"])
-        else:
+        higher_is_worse = not row["id"].endswith("_rod_buckling")
+        if row["limit"] == 0.0:  # documented: +1 when the value is within a zero limit, -1 when not
+            assert row["margin"] == (1.0 if row["value"] <= 0.0 else -1.0)
+        elif higher_is_worse:
             assert row["margin"] == pytest.approx((row["limit"] - row["value"]) / row["limit"], rel=1e-12, abs=1e-15)
-            assert row["passed"] == (row["value"] <= row["limit"])
+        else:
+            assert row["margin"] == pytest.approx((row["value"] - row["limit"]) / row["limit"], rel=1e-12)
+        assert row["passed"] == ((row["value"] <= row["limit"]) if higher_is_worse else (row["value"] >= row["limit"]))
+        # a failing row names its remedy: a dotted design key, a positive value (or None) and a text
+        if not row["passed"]:
+            assert "remedy" in row, row["id"]
+            assert row["remedy"]["key"].count(".") >= 1 and row["remedy"]["text"]
+            assert row["remedy"]["value"] is None or row["remedy"]["value"] > 0
+        else:
+            assert "remedy" not in row
+    assert len({r["id"] for r in chk.limits}) == len(chk.limits)
     assert chk.passed == all(r["passed"] for r in chk.limits)
     assert chk.failed == [r for r in chk.limits if not r["passed"]]
     json.dumps(chk.to_dict(), allow_nan=False)
@@ -738,65 +787,91 @@ def test_check_design_passes_a_generous_design_with_values_i_recompute():
     chk = sz.check_design(design)
     _check_rows_consistent(chk)
     assert chk.passed and chk.failed == []
-    rows = {r["name"]: r for r in chk.limits}
+    rows = {r["id"]: r for r in chk.limits}
     # recompute the values the gate compares, with the design's own bores
     ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
-    ms = [sz.case_motion(design, c, load) for load, c in sz.sized_cases(design)]
+    ratio, relief = design.sizing.counterbalance_ratio, design.valves.max_pressure_pa
+    keys = sz.sized_cases(design)
+    ms = {k: sz.case_motion(design, k[1], k[0]) for k in keys}
     pump_power, total_flow = 0.0, 0.0
     for i, j in enumerate(JOINTS):
         cyl = getattr(design.cylinders, j)
         ap, aa = piston_area(cyl.bore_m), annulus_area(cyl.bore_m, cyl.rod_m)
-        f = np.concatenate([m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i] for m in ms])
-        assert rows[f"{j} cylinder pressure"]["value"] == pytest.approx(
-            np.abs(f / np.where(f >= 0, ap, aa)).max() * 1e-6, rel=1e-12)
+        f, v = my_split(design, ms, i)
+        driving, held, overrunning = my_classes(f, v, design.sizing.holding_speed_m_s)
+        dp = np.abs(f / np.where(f >= 0, ap, aa))
+        assert rows[f"{j}_cylinder_pressure"]["value"] == pytest.approx(dp[driving].max() * 1e-6, rel=1e-12)
+        assert rows[f"{j}_holding_pressure"]["value"] == pytest.approx(ratio * dp[held].max() * 1e-6, rel=1e-12)
+        assert rows[f"{j}_holding_pressure"]["limit"] == pytest.approx(relief * 1e-6, rel=1e-12)
         length = cyl.closed_length_m + cyl.stroke_m
         p_cr = math.pi**2 * design.sizing.rod_elastic_modulus_pa * math.pi * cyl.rod_m**4 / 64 / length**2
-        assert rows[f"{j} rod buckling factor"]["value"] == pytest.approx(p_cr / f.max(), rel=1e-12)
-    for m in ms:
+        assert rows[f"{j}_rod_buckling"]["value"] == pytest.approx(p_cr / f.max(), rel=1e-12)
+        # big bores meter every overrun without cavitating: no counterbalance valve needed
+        pa, pb = my_two_edge_pressures(f, v, ps, ap, aa)
+        assert np.all(np.where(v >= 0, pa, pb)[overrunning] >= VAPOUR)
+        assert rows[f"{j}_load_holding"]["value"] == 0.0 and rows[f"{j}_load_holding"]["passed"]
+    for m in ms.values():
         v = m.jacobian_m_per_rad * m.qd
         tot = sum(np.abs(np.where(v[:, i] >= 0, piston_area(c.bore_m), annulus_area(c.bore_m, c.rod_m)) * v[:, i])
                   for i, c in enumerate(design.cylinders))
         total_flow = max(total_flow, tot.max())
         pump_power = max(pump_power, (ps * tot / eta).max())
-    assert rows["pump flow"]["value"] == pytest.approx(total_flow * 6e4, rel=1e-12)
-    assert rows["engine power (hydraulic basis)"]["value"] == pytest.approx(pump_power * 1e-3, rel=1e-12)
-    assert rows["engine power (hydraulic basis)"]["limit"] == pytest.approx(1000 * 745.699872e-3, rel=1e-12)
-    # the port rows: smallest area that passes the demand with the margin (Eq 6.33), against the
+    assert rows["pump_flow"]["value"] == pytest.approx(total_flow * 6e4, rel=1e-12)
+    assert rows["engine_power"]["value"] == pytest.approx(pump_power * 1e-3, rel=1e-12)
+    assert rows["engine_power"]["limit"] == pytest.approx(1000 * 745.699872e-3, rel=1e-12)
+    assert rows["engine_flow"]["value"] == pytest.approx(total_flow * 6e4, rel=1e-12)
+    assert rows["engine_flow"]["limit"] == pytest.approx(eta * 1000 * 745.699872 / ps * 6e4, rel=1e-12)
+    # the port rows: smallest area that passes the two-edge demand with the margin, against the
     # design's port, recomputed from the design's own bores
     cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
-    demand = my_demand(design, {k: m for k, m in zip(sz.sized_cases(design), ms)},
-                       [c.bore_m for c in design.cylinders])
+    demand = my_demand(design, ms, [c.bore_m for c in design.cylinders])
     for j in JOINTS:
-        q, dpv = demand[j]
-        assert dpv.min() > 0
-        need = np.max(q / ((1 - margin) * cd * np.sqrt(2 * dpv / rho)))
-        port = rows[f"{j} valve port area"]
-        assert port["value"] == pytest.approx(need * 1e6, rel=1e-12)
+        q, dpv = demand[j]["two-edge"]
+        port = rows[f"{j}_valve_port"]
+        assert port["value"] == pytest.approx(my_port_area(q, dpv, cd, rho, margin) * 1e6, rel=1e-12)
         assert port["limit"] == pytest.approx(math.pi * design.valves.port_radius_m**2 * 1e6, rel=1e-12)
 
 
-def test_check_design_fails_on_engine_power_only():
+def test_check_design_fails_on_engine_power_and_the_engine_flow_only():
+    """On the hydraulic basis the engine-power and engine-flow limits are one inequality,
+    p_s Q / eta <= P  <=>  Q <= eta P / p_s: both fail together, with the same margin."""
     design = load_design(overrides=["engine.rated_power_hp=0.5", *BIG])
     chk = sz.check_design(design)
     _check_rows_consistent(chk)
     assert not chk.passed
-    assert [r["name"] for r in chk.failed] == ["engine power (hydraulic basis)"]
-    row = chk.failed[0]
-    assert "engine power" in row["name"] and row["margin"] < 0 and "exceeds" in row["message"]
+    assert [r["id"] for r in chk.failed] == ["engine_power", "engine_flow"]
+    row, flow = chk.failed
+    assert row["name"].startswith("engine power (hydraulic basis") and row["margin"] < 0 and "exceeds" in row["message"]
     assert row["limit"] == pytest.approx(0.5 * 745.699872e-3, rel=1e-12)
+    assert flow["margin"] == pytest.approx(row["margin"], rel=1e-12)
 
 
-def test_check_design_on_the_reference_design_flags_the_undersized_cylinders(design):
-    """The reference design keeps its 63.5 mm bores: arm and bucket need more than 14.5 MPa (no
-    pressure left across their valves: the port row has no value, never NaN)."""
+def test_check_design_on_the_reference_design(design, motions):
+    """The reference design keeps its 63.5 mm bores: every driving load is within 14.5 MPa now (the
+    soil acts only while the tip cuts); the engine (power and flow), the boom and bucket rods and the
+    arm's overrun fail. Each verdict against my own classification; a 2 in bucket fails its pressure
+    and has no pressure left across its valve (the port row has no value, never NaN)."""
     chk = sz.check_design(design)
     _check_rows_consistent(chk)
-    rows = {r["name"]: r for r in chk.limits}
-    for j in ("arm", "bucket"):
-        assert rows[f"{j} cylinder pressure"]["passed"] is False
-        assert rows[f"{j} valve port area"]["value"] is None
-        assert "no pressure is left" in rows[f"{j} valve port area"]["message"]
-    assert rows["boom cylinder pressure"]["passed"] is True
+    rows = {r["id"]: r for r in chk.limits}
+    ps = design.pump.supply_pressure_pa
+    for i, j in enumerate(JOINTS):
+        cyl = getattr(design.cylinders, j)
+        f, v = my_split(design, motions, i)
+        driving, _, overrunning = my_classes(f, v)
+        ap, aa = piston_area(cyl.bore_m), annulus_area(cyl.bore_m, cyl.rod_m)
+        assert rows[f"{j}_cylinder_pressure"]["passed"] == bool(np.abs(f / np.where(f >= 0, ap, aa))[driving].max() <= ps)
+        pa, pb = my_two_edge_pressures(f, v, ps, ap, aa)
+        cavitates = bool(np.any(np.where(v >= 0, pa, pb)[overrunning] < VAPOUR))
+        assert rows[f"{j}_load_holding"]["passed"] == (not cavitates)
+    assert [r["id"] for r in chk.failed] == ["engine_power", "engine_flow", "boom_rod_buckling", "arm_load_holding",
+                                             "bucket_rod_buckling"]
+    small = sz.check_design(load_design(overrides=["cylinders.bucket.bore_mm=50.8"]))
+    _check_rows_consistent(small)
+    rows = {r["id"]: r for r in small.limits}
+    assert rows["bucket_cylinder_pressure"]["passed"] is False
+    assert rows["bucket_valve_port"]["value"] is None
+    assert "no pressure is left" in rows["bucket_valve_port"]["message"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -822,7 +897,9 @@ def test_engine_too_small_for_any_cycle_time_is_a_verdict_not_an_error():
     """A design that runs but cannot meet its engine at any cycle is sized and flagged (check exits 1), not refused."""
     res = sz.size_design(load_design(overrides=["engine.rated_power_hp=0.0001"]))
     assert all(math.isinf(row["minimum_cycle_time_s"]) for row in res.power)
-    assert sum(f["kind"] == "engine-power" for f in res.flags) == 2
+    # one flag, for the basis the verdict gates on (the other basis is reported, not flagged)
+    flags = [f for f in res.flags if f["kind"] == "engine-power"]
+    assert len(flags) == 1 and "hydraulic" in flags[0]["message"] and "no cycle" in flags[0]["message"]
 
 
 def test_bad_rule_or_basis_is_a_design_error(design):
