@@ -3,11 +3,16 @@ sizing pipeline (thesis section 6.6, Eqs 6.19-6.22; notes item 11).
 
 References computed here:
 
-* joint power tau_j qd_j and total joint power sum_j |tau_j qd_j| (Eq 6.22), summed by hand;
+* joint power tau_j qd_j and total joint power sum_j |tau_j qd_j| (Eq 6.22, convention "absolute")
+  or sum_j max(tau_j qd_j, 0) (convention "positive", the default: braking joints deliver
+  nothing back), summed by hand;
 * pump shaft power p_s Q_total / eta with Q_total = sum_j |A_filled,j x_dot_j| evaluated here;
-* the peak power at a cycle time T recomputed DIRECTLY: a fresh trajectory, fresh inverse dynamics
-  and fresh timeseries at T (``case_timeseries`` over ``sized_cases``, with the sized catalogue
-  bores), never through the library's PowerModel;
+* the peak power at a cycle time T recomputed DIRECTLY: a fresh trajectory and fresh inverse
+  dynamics at T (``case_motion`` over ``sized_cases``), the power summed here from tau, qd and the
+  sized catalogue bores, never through the library's PowerModel;
+* the soil's share of the PowerModel torques: the engagement gate g(s) = 3 x^2 - 2 x^3,
+  x = clip(s / v_e, 0, 1), of the tip speed s at T, the tip velocity taken as a central
+  difference of the tip position along qd (not the library's tip Jacobian);
 * the hydraulic peak scales exactly as 1 / T (flows are A J qd and qd ~ 1 / T), so its minimum
   cycle time has the closed form T0 P(T0) / P_rated.
 
@@ -27,6 +32,7 @@ import json
 import numpy as np
 import pytest
 
+import excavator_sizing as es
 from excavator_sizing import power as pw
 from excavator_sizing import sizing as sz
 from excavator_sizing.design import load_design
@@ -50,11 +56,36 @@ def cat_bores(result):
     return np.array([r["catalogue_bore_mm"] * 1e-3 for r in result.cylinders])
 
 
-def direct_peak(design, bores, cycle_time_s, basis):
+def my_tip_speed(design, q, qd, h=1e-5):
+    """|v_tip| [m/s] by a central difference of the tip position along the unit joint direction
+    u = qd / |qd| (step h rad): relative error ~h^2 (truncation) + eps / h (round-off) ~ 1e-10."""
+    n = np.linalg.norm(qd, axis=1, keepdims=True)
+    u = np.divide(qd, n, out=np.zeros_like(qd), where=n > 0)
+    dv = (es.tip_position(design, q + h * u) - es.tip_position(design, q - h * u)) / (2 * h)
+    return np.hypot(*dv.T) * n[:, 0]
+
+
+def my_total_power(jp, convention):
+    return np.abs(jp).sum(axis=1) if convention == "absolute" else np.maximum(jp, 0.0).sum(axis=1)
+
+
+def direct_peak(design, bores, cycle_time_s, basis, convention=None):
     """Peak power over the sizing envelope at one cycle time, from scratch."""
-    col = "total_power_W" if basis == "mechanical" else "pump_power_W"
-    return max(float(np.max(sz.case_timeseries(design, case, load, cycle_time_s, bores)[col]))
-               for load, case in sz.sized_cases(design))
+    conv = design.sizing.mechanical_power_convention if convention is None else convention
+    ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
+    peak = 0.0
+    for load, case in sz.sized_cases(design):
+        m = sz.case_motion(design, case, load, cycle_time_s)
+        if basis == "mechanical":
+            p = my_total_power(m.torque_nm * m.qd, conv)
+        else:
+            v = m.jacobian_m_per_rad * m.qd
+            flow = sum(np.abs(np.where(v[:, i] >= 0, math.pi * bores[i] ** 2 / 4,
+                                       math.pi * (bores[i] ** 2 - c.rod_m ** 2) / 4) * v[:, i])
+                       for i, c in enumerate(design.cylinders))
+            p = ps * flow / eta
+        peak = max(peak, float(p.max()))
+    return peak
 
 
 # --------------------------------------------------------------------------------------------
@@ -66,6 +97,13 @@ def test_power_functions_on_exact_numbers():
     jp = pw.joint_powers_w(tau, qd)
     np.testing.assert_array_equal(jp, [[50.0, -5.0, -10.0], [-3.0, -4.0, 0.0]])
     np.testing.assert_array_equal(pw.total_joint_power_w(jp), [65.0, 7.0])  # Eq 6.22: no recovery
+    np.testing.assert_array_equal(pw.total_joint_power_w(jp, "absolute"), [65.0, 7.0])
+    np.testing.assert_array_equal(pw.total_joint_power_w(jp, "positive"), [50.0, 0.0])  # braking joints: 0
+    with pytest.raises(ValueError, match="positive, absolute"):
+        pw.total_joint_power_w(jp, "net")
+    # engine-limited flow of a constant-pressure supply: eta P / p_s (6.5 hp at 14.5 MPa, eta 0.85: 17.05 L/min)
+    assert pw.engine_limited_flow_m3_s(6.5 * HP, 14.5e6, 0.85) == pytest.approx(0.85 * 6.5 * HP / 14.5e6, rel=1e-15)
+    assert pw.engine_limited_flow_m3_s(6.5 * HP, 14.5e6, 0.85) * 6e4 == pytest.approx(17.05, abs=0.01)
     assert pw.pump_shaft_power_w(14.5e6, 4.7e-4, 0.85) == pytest.approx(14.5e6 * 4.7e-4 / 0.85, rel=1e-15)
     # notes item 11: the thesis's own 28 L/min at 14.5 MPa is 6.8 kW at the shaft, above 6.5 hp
     p = pw.pump_shaft_power_w(14.5e6, 28.0 / 60000.0, 1.0)
@@ -95,16 +133,19 @@ def test_timeseries_power_columns(design, cat_bores, key):
         area = np.where(v >= 0, math.pi * cat_bores[i] ** 2 / 4, math.pi * (cat_bores[i] ** 2 - cyl.rod_m**2) / 4)
         flow += np.abs(area * v)
     np.testing.assert_allclose(cols["total_power_W"], total, rtol=1e-13, atol=0)
+    positive = sum(np.maximum(m.torque_nm[:, i] * m.qd[:, i], 0.0) for i in range(3))
+    np.testing.assert_allclose(cols["total_power_positive_W"], positive, rtol=1e-13, atol=0)
     ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
     np.testing.assert_allclose(cols["pump_power_W"], ps * flow / eta, rtol=1e-13, atol=0)
     # physics: where a cylinder is driven (force and velocity of one sign, so the pressurised
     # chamber is the one being filled) the pump delivers p_s |Q_j| >= |dp_j| |Q_j| = |F_j x_dot_j|
-    # = |tau_j qd_j|, because at the catalogue bores |dp_j| <= p_s (valve drops >= 0)
-    # (an overrunning cylinder, e.g. the boom lowered against gravity in RER, is excluded)
+    # = |tau_j qd_j|, because the catalogue bores hold every driving load within p_s (valve drops
+    # >= 0 there; an overrunning cylinder, e.g. the arm braking in digging, is held by its
+    # meter-out side up to the port relief and is excluded)
     n_driven = 0
     for i, j in enumerate(JOINTS):
-        assert cols[f"{j}_valve_drop_Pa"].min() >= 0
-        driven = np.sign(cols[f"{j}_cylinder_force_N"]) == np.sign(cols[f"{j}_piston_velocity_m_s"])
+        driven = (cols[f"{j}_cylinder_force_N"] * cols[f"{j}_piston_velocity_m_s"]) > 0
+        assert np.all(cols[f"{j}_valve_drop_Pa"][driven] >= 0)
         n_driven += int(driven.sum())
         lhs = ps * np.abs(cols[f"{j}_flow_m3_s"][driven])
         assert np.all(lhs >= np.abs(cols[f"{j}_power_W"][driven]) * (1 - 1e-12))
@@ -118,10 +159,20 @@ def test_power_model_time_scaling_is_exact(design, cat_bores):
     model = sz.power_model(design, cat_bores, "working")
     cases = sz.sized_cases(design)
     assert model.tau_static.shape == (len(cases), design.duty.samples, 3)
-    for T in (2.5, 7.0, 31.0):
+    v_e = design.soil.engagement_speed_m_s
+    assert v_e == pytest.approx(5e-3, rel=1e-15)  # soil.engagement_speed_mm_s = 5
+    for T in (2.5, 7.0, 31.0, 400.0):  # at 400 s the tip is slower than v_e over much of the stroke
         for k, (load, case) in enumerate(cases):
             m = sz.case_motion(design, case, load, T)
-            tau = model.tau_static[k] + model.tau_dyn[k] / T**2
+            speed = my_tip_speed(design, m.q, m.qd)
+            x = np.clip(speed / v_e, 0.0, 1.0)
+            gate = x * x * (3 - 2 * x)
+            if load == "digging" and T == 400.0:
+                assert 0.05 < np.mean((gate > 0) & (gate < 1)) < 0.95  # the gate's ramp is exercised
+            # the gate is smooth (x g'(x) <= 1.5): the difference's relative error (~1e-10) moves it
+            # by < 1e-9, so the torques agree to 1e-9 of their scale
+            tau = model.tau_static[k] + model.tau_dyn[k] / T**2 + gate[:, None] * model.tau_soil[k]
+            np.testing.assert_allclose(model.torques_nm(T)[k], tau, rtol=0, atol=1e-9 * np.abs(tau).max())
             scale = np.abs(m.torque_nm).max(axis=0)
             np.testing.assert_allclose(tau, m.torque_nm, rtol=0, atol=1e-9 * scale.max())
             for i in range(3):
@@ -194,10 +245,10 @@ def test_check_design_at_the_minimum_cycle_time(basis):
     bores = [f"cylinders.{j}.bore_mm={r['catalogue_bore_mm']!r}" for j, r in zip(JOINTS, res.cylinders)]
     sized = load_design(overrides=bores)
     t_min = res.power_by_basis[basis]["minimum_cycle_time_s"]
-    name = f"engine power ({basis} basis)"
     for factor, ok in ((1.01, True), (0.99, False)):
         chk = sz.check_design(sized, basis=basis, cycle_time_s=factor * t_min)
-        row = next(r for r in chk.limits if r["name"] == name)
+        row = next(r for r in chk.limits if r["id"] == "engine_power")
+        assert row["name"].startswith(f"engine power ({basis} basis")
         assert row["passed"] is ok
         assert row["margin"] == pytest.approx((row["limit"] - row["value"]) / row["limit"], rel=1e-12)
 
@@ -223,8 +274,23 @@ def test_engine_power_gate_fails_for_a_small_engine():
     for basis in pw.BASES:
         chk = sz.check_design(load_design(overrides=["engine.rated_power_hp=0.5", *big]), basis=basis)
         assert not chk.passed
-        names = [r["name"] for r in chk.failed]
-        assert names == [f"engine power ({basis} basis)"]
-        assert "engine power" in names[0]
+        # the engine-limited flow (eta P / p_s) fails with it whatever the basis: it does not
+        # depend on the basis the power row gates on
+        assert [r["id"] for r in chk.failed] == ["engine_power", "engine_flow"]
+        assert chk.failed[0]["name"].startswith(f"engine power ({basis} basis")
         assert chk.failed[0]["limit"] == pytest.approx(0.5 * HP * 1e-3, rel=1e-12)
         assert chk.failed[0]["margin"] < 0
+
+
+@pytest.mark.parametrize("convention", pw.MECHANICAL_CONVENTIONS)
+def test_mechanical_convention_of_the_power_model(design, cat_bores, convention):
+    """``absolute`` (Eq 6.22) counts braking joints as demand, ``positive`` does not: the model's peak
+    in each convention against the direct sum here; absolute >= positive at every cycle time."""
+    model = sz.power_model(design, cat_bores, "working", convention)
+    assert model.convention == convention
+    for T in (5.0, 10.0):
+        assert model.peak_w(T, "mechanical") == pytest.approx(
+            direct_peak(design, cat_bores, T, "mechanical", convention), rel=1e-9)
+        other = sz.power_model(design, cat_bores, "working", "positive" if convention == "absolute" else "absolute")
+        lo, hi = sorted([model.peak_w(T, "mechanical"), other.peak_w(T, "mechanical")])
+        assert lo <= hi * (1 + 1e-12)
