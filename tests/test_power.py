@@ -291,6 +291,6 @@ def test_mechanical_convention_of_the_power_model(design, cat_bores, convention)
     for T in (5.0, 10.0):
         assert model.peak_w(T, "mechanical") == pytest.approx(
             direct_peak(design, cat_bores, T, "mechanical", convention), rel=1e-9)
-        other = sz.power_model(design, cat_bores, "working", "positive" if convention == "absolute" else "absolute")
-        lo, hi = sorted([model.peak_w(T, "mechanical"), other.peak_w(T, "mechanical")])
-        assert lo <= hi * (1 + 1e-12)
+        pos = sz.power_model(design, cat_bores, "working", "positive").peak_w(T, "mechanical")
+        ab = sz.power_model(design, cat_bores, "working", "absolute").peak_w(T, "mechanical")
+        assert ab > pos  # the envelope has braking joints: Eq 6.22 counts them
