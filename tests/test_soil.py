@@ -285,28 +285,103 @@ def test_soil_summary_keys_and_consistency():
     assert default["N_w"] < 0.0
 
 
-def test_reference_design_soil_resists_the_cut():
-    """With the reference design's edge angle (an assumption: theta_b is not in the thesis), the soil
-    does negative work on the bucket over the digging case: the reaction opposes the cut.
+# --------------------------------------------------------------------------------------------
+# the resistive soil reaction (issue 8): one law for sizing and simulation
+# --------------------------------------------------------------------------------------------
+def _smoothstep(speed, v_e):
+    x = np.clip(np.asarray(speed) / v_e, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
 
-    Independent check: tip velocity from finite differences of the tip position in time.
+
+def test_resistive_tip_force_on_hand_numbers():
+    """u = +x at 0.1 m/s (above v_e): F (-cos sigma, sin sigma), the quarter turn of u being +y;
+    at rest and at v_e / 2 (gate 1/2 exactly: 3/4 - 2/8) by hand."""
+    v = np.array([[0.1, 0.0], [0.0, 0.0], [0.0, -0.0025], [0.0, 0.1]])
+    f = soil.resistive_tip_force("against-travel", F_THESIS_N, SIGMA, 0.0, 0.0, v, 5e-3)
+    np.testing.assert_allclose(f[0], F_THESIS_N * np.array([-np.cos(SIGMA), np.sin(SIGMA)]), rtol=1e-15)
+    np.testing.assert_array_equal(f[1], [0.0, 0.0])
+    # u = -y: R90 u = (+1, 0): 0.5 F (sin sigma, cos sigma)
+    np.testing.assert_allclose(f[2], 0.5 * F_THESIS_N * np.array([np.sin(SIGMA), np.cos(SIGMA)]), rtol=1e-14)
+    np.testing.assert_allclose(f[3], F_THESIS_N * np.array([-np.sin(SIGMA), -np.cos(SIGMA)]), rtol=1e-15, atol=1e-12)
+    # bucket-fixed: the thesis's direction f_hat (Eqs 3.41-3.44), gated by the speed against it
+    edge, phi4 = deg(170.0), deg(-100.0)
+    f_hat = soil.tip_force_components(1.0, SIGMA, edge, phi4)
+    for v_t in (-0.1 * f_hat, 0.1 * f_hat, -0.002 * f_hat, np.array([-f_hat[1], f_hat[0]])):  # into, away, ramp, across
+        got = soil.resistive_tip_force("bucket-fixed", F_THESIS_N, SIGMA, edge, phi4, v_t, 5e-3)
+        np.testing.assert_allclose(got, F_THESIS_N * _smoothstep(-(f_hat @ v_t), 5e-3) * f_hat, rtol=1e-13, atol=1e-12)
+    assert np.all(soil.resistive_tip_force("bucket-fixed", F_THESIS_N, SIGMA, edge, phi4, 0.1 * f_hat, 5e-3) == 0.0)
+    with pytest.raises(ValueError, match="against-travel, bucket-fixed"):
+        soil.resistive_tip_force("sideways", F_THESIS_N, SIGMA, 0.0, 0.0, v, 5e-3)
+
+
+def _tip_velocity(design, q, qd, h=1e-5):
+    """Tip velocity [m/s] by a central difference of the tip position along u = qd / |qd| (step h rad),
+    scaled by |qd|: relative error ~h^2 + eps / h ~ 1e-10, and exactly 0 where qd = 0."""
+    import excavator_sizing as es
+
+    n = np.linalg.norm(qd, axis=1, keepdims=True)
+    u = np.divide(qd, n, out=np.zeros_like(qd), where=n > 0)
+    return (es.tip_position(design, q + h * u) - es.tip_position(design, q - h * u)) / (2 * h) * n
+
+
+@pytest.fixture(scope="module", params=["against-travel", "bucket-fixed"])
+def digging_motions(request):
+    import excavator_sizing as es
+    from excavator_sizing import sizing
+
+    design = es.load_design(overrides=[f"soil.direction={request.param}"])
+    assert design.soil.direction == request.param
+    return design, {c: sizing.case_motion(design, c, "digging") for c in sizing.MOTION_CASES}
+
+
+def test_soil_power_is_never_positive_and_zero_at_rest(digging_motions):
+    """F . v <= 0 at every sample of all 8 digging cases with either direction law; no force at rest.
+
+    v from the tip position by finite differences (relative error ~1e-10): F . v is allowed
+    1e-9 |F| |v| above zero for that error alone.
     """
+    design, motions = digging_motions
+    n_cut = 0
+    for case, m in motions.items():
+        f = m.tip_force_n
+        v = _tip_velocity(design, m.q, m.qd)
+        fv = (f * v).sum(axis=1)
+        bound = 1e-9 * np.linalg.norm(f, axis=1) * np.linalg.norm(v, axis=1)
+        assert np.all(fv <= bound), (case, float(np.max(fv - bound)))
+        # at rest (both ends of the quintic; any sample with qd = 0, hence tip speed 0): no force
+        rest = np.all(m.qd == 0.0, axis=1)
+        assert rest[0] and rest[-1]
+        np.testing.assert_array_equal(f[rest], 0.0)
+        assert np.all(np.linalg.norm(f, axis=1) <= design.soil.critical_force_n * (1 + 1e-12))
+        n_cut += int(np.sum(np.linalg.norm(f, axis=1) > 0.99 * design.soil.critical_force_n))
+        assert np.trapezoid(fv, m.time_s) <= 0.0
+    assert n_cut > 1000  # the soil does act, with its full force, over much of the cases
+
+
+def test_against_travel_reaction_is_tilted_sigma_from_minus_v_with_the_full_force():
+    """The angle from -v to F is the soil-tool friction angle sigma exactly (R90 side), and |F| = F
+    wherever the tip is faster than the engagement speed; F g(|v| / v_e) on the ramp below it."""
     import excavator_sizing as es
     from excavator_sizing import sizing
 
     design = es.load_design()
-    motion = sizing.case_motion(design, "EEE", "digging")
-    tip = es.tip_position(design, motion.q)
-    dt = motion.time_s[1] - motion.time_s[0]
-    v = np.gradient(tip, dt, axis=0)
-    power = (motion.tip_force_n * v).sum(axis=1)
-    work = np.trapezoid(power, motion.time_s)
-    assert work < 0.0
-    # what the soil gives back where the fixed-direction reaction happens to assist is small
-    assisting = np.trapezoid(np.maximum(power, 0.0), motion.time_s)
-    assert assisting < 0.05 * abs(work)
-    # the force magnitude is the design's critical force throughout
-    assert np.allclose(np.hypot(*motion.tip_force_n.T), design.soil.critical_force_n, rtol=1e-12)
+    assert design.soil.direction == "against-travel"
+    sigma, force, v_e = design.soil.soil_tool_friction_rad, design.soil.critical_force_n, design.soil.engagement_speed_m_s
+    assert sigma == pytest.approx(SIGMA, rel=1e-15) and v_e == pytest.approx(5e-3, rel=1e-15)
+    for case in sizing.MOTION_CASES:
+        m = sizing.case_motion(design, case, "digging")
+        v = _tip_velocity(design, m.q, m.qd)
+        f = m.tip_force_n
+        speed, mag = np.linalg.norm(v, axis=1), np.linalg.norm(f, axis=1)
+        on = mag > 1e-6 * force
+        # signed angle from -v to F: atan2(cross(-v, F), -v . F)
+        angle = np.arctan2(-v[on, 0] * f[on, 1] + v[on, 1] * f[on, 0], -(v[on] * f[on]).sum(axis=1))
+        np.testing.assert_allclose(angle, -sigma, rtol=0, atol=1e-9)  # F = -cos(s) u + sin(s) R90 u: clockwise from -u
+        fast = speed > v_e * (1 + 1e-6)
+        assert fast.sum() > 500
+        np.testing.assert_allclose(mag[fast], force, rtol=1e-12)
+        slow = ~fast & (speed < v_e * (1 - 1e-6))
+        np.testing.assert_allclose(mag[slow], force * _smoothstep(speed[slow], v_e), rtol=0, atol=1e-6 * force)
 
 
 @pytest.mark.parametrize("direction", soil.SOIL_DIRECTIONS)
