@@ -539,10 +539,15 @@ def test_explicit_range_crossing_a_dead_point_at_min():
 
 @pytest.mark.filterwarnings("ignore:divide by zero:RuntimeWarning")  # velocity ratio where it cannot close
 def test_explicit_range_where_the_four_bar_cannot_close():
-    # coupler 60 mm: the four-bar closes only for part of the bucket's turn (|L-G| must be >= 87 mm)
-    d = load_design(overrides=["linkage.coupler_mm=60"])  # derived range: fine
+    # coupler 60 mm: the four-bar closes only for part of the bucket's turn (|L-G| must be >= 87 mm).
+    # The 30 deg transmission floor of the earlier default keeps a derived range around the nominal
+    # pose; under the 40 deg default that short coupler leaves none (the nominal pose is refused:
+    # tested below), which is not what this test is about.
+    floor30 = "joints.min_transmission_angle_deg=30"
+    d = load_design(overrides=["linkage.coupler_mm=60", floor30])  # derived range: fine
     assert np.all(np.isfinite(kinematics.joint_ranges(d)))
-    err = raises(overrides=["linkage.coupler_mm=60", "joints.bucket.min_deg=50", "joints.bucket.max_deg=170"])
+    check(raises(overrides=["linkage.coupler_mm=60"]), "joints.bucket.nominal_deg", "minimum transmission angle")
+    err = raises(overrides=["linkage.coupler_mm=60", floor30, "joints.bucket.min_deg=50", "joints.bucket.max_deg=170"])
     check(err, "joints.bucket.max_deg", "four-bar cannot close", "narrow the range or fix [linkage]")
 
 
