@@ -692,3 +692,35 @@ def test_design_name_must_be_a_safe_folder_name(name):
 def test_cycle_time_has_a_sane_lower_bound():
     err = raises(overrides=["duty.cycle_time_s=1e-300"])
     assert err.key == "duty.cycle_time_s"
+
+
+# LIBRARY BUG (found by this test, issue 8 review): design._parse stores a left-out key's default
+# WITHOUT its unit scale (``out[k] = sub.default``; a given value goes through _number, which
+# multiplies by ``spec.scale``). So a file without joints.min_transmission_angle_deg gets 40 rad,
+# without soil.engagement_speed_mm_s 5 m/s, without sizing.holding_speed_mm_s 0.01 m/s, without
+# sizing.rod_elastic_modulus_gpa 210 Pa, without fluid.vapour_pressure_kpa -100 Pa. Proposed fix in
+# design._parse: ``out[k] = sub.default * sub.scale if sub.kind in ("float", "int") and
+# isinstance(sub.default, (int, float)) else sub.default``. This test fails until then.
+def test_issue8_keys_default_when_left_out(tmp_path):
+    """Keys the file may leave out take their documented defaults: the 40 deg transmission floor,
+    the resistive soil (against-travel, 5 mm/s), the two-edge port, 0.01 mm/s holding speed, 1.3
+    counterbalance ratio, the positive mechanical convention, no counterbalance valve fitted; and
+    the older scaled defaults (210 GPa rod modulus, -100 kPa vapour pressure) in SI."""
+    text = BUNDLED
+    for table, key in (("joints", "min_transmission_angle_deg"), ("soil", "direction"), ("soil", "engagement_speed_mm_s"),
+                       ("sizing", "port_model"), ("sizing", "holding_speed_mm_s"), ("sizing", "counterbalance_ratio"),
+                       ("sizing", "mechanical_power_convention"), ("sizing", "rod_elastic_modulus_gpa"),
+                       ("fluid", "vapour_pressure_kpa")):
+        text = edit(text, table, key, DELETE)
+    d = load_design(write(tmp_path, text))
+    assert d.sizing.rod_elastic_modulus_pa == pytest.approx(210e9, rel=1e-15)
+    assert d.fluid.vapour_pressure_pa == pytest.approx(-100e3, rel=1e-15)
+    assert d.joints.min_transmission_angle_rad == pytest.approx(math.radians(40.0), rel=1e-15)
+    assert (d.soil.direction, d.sizing.port_model, d.sizing.mechanical_power_convention) == (
+        "against-travel", "two-edge", "positive")
+    assert d.soil.engagement_speed_m_s == pytest.approx(5e-3, rel=1e-15)
+    assert d.sizing.holding_speed_m_s == pytest.approx(1e-5, rel=1e-15)
+    assert d.sizing.counterbalance_ratio == 1.3
+    assert all(c.counterbalance_setting_pa == 0.0 for c in d.cylinders)
+    # the bundled file's floor is the default
+    assert load_design().joints.min_transmission_angle_rad == d.joints.min_transmission_angle_rad
