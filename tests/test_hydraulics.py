@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import quad
+from scipy.optimize import brentq
 
 from excavator_sizing import hydraulics as hy
 
@@ -206,3 +207,121 @@ def test_end_stops():
 def test_compensated_pump_flow():
     q = hy.pressure_compensated_pump_flow_m3_s(np.array([0.0, 14.0e6, 14.25e6, 14.5e6, 15e6]), 14.5e6, 1e-3, 0.5e6)
     np.testing.assert_allclose(q, [1e-3, 1e-3, 0.5e-3, 0.0, 0.0])
+
+
+# --------------------------------------------------------------------------- two metering edges in series (issue 8)
+PS = 14.5e6
+AP = math.pi * BORE**2 / 4
+AR = math.pi * (BORE**2 - ROD**2) / 4
+
+
+def _solve_matched_valve(force, extending, opening_m2, ps=PS, pt=0.0):
+    """Steady state of a cylinder behind a matched 4-way valve, solved numerically (brentq).
+
+    Unknown: the piston speed w >= 0. Extending, P->A feeds the head and B->T drains the rod side,
+    both edges with the same opening a and the turbulent law Q = C_d a sqrt(2 dp / rho):
+    p_A = p_s - rho / 2 (A_p w / (C_d a))^2, p_B = p_T + rho / 2 (A_r w / (C_d a))^2; retracting,
+    P->B and A->T: p_B = p_s - rho / 2 (A_r w / (C_d a))^2, p_A = p_T + rho / 2 (A_p w / (C_d a))^2.
+    The root of the force balance p_A A_p - p_B A_r - F = 0 (monotone in w) gives w, p_A, p_B.
+    """
+    k = RHO / 2 / (CD * opening_m2) ** 2
+
+    def pressures(w):
+        if extending:
+            return ps - k * (AP * w) ** 2, pt + k * (AR * w) ** 2
+        return pt + k * (AP * w) ** 2, ps - k * (AR * w) ** 2
+
+    def balance(w):
+        pa, pb = pressures(w)
+        return pa * AP - pb * AR - force
+
+    hi = 1e-3
+    while np.sign(balance(hi)) == np.sign(balance(0.0)):
+        hi *= 2
+        assert hi < 1e3, "no steady state: the load exceeds what the supply can drive"
+    w = brentq(balance, 0.0, hi, xtol=1e-16, rtol=4 * np.finfo(float).eps, maxiter=500)
+    pa, pb = pressures(w)
+    return w, pa, pb
+
+
+def _hand_closed_form(force, extending, ps=PS):
+    """Derived by hand: the flows are in the ratio phi = A_p / A_r through equal openings, so the
+    drops are in the ratio phi^2; extending p_s - p_A = phi^2 p_B, retracting p_s - p_B = p_A / phi^2;
+    with p_A A_p - p_B A_r = F."""
+    phi2 = (AP / AR) ** 2
+    if extending:
+        pb = (ps * AP - force) / (phi2 * AP + AR)
+        return ps - phi2 * pb, pb
+    pa = (force + ps * AR) / (AP + AR / phi2)
+    return pa, ps - pa / phi2
+
+
+@pytest.mark.parametrize("extending", [True, False])
+@pytest.mark.parametrize("force", [30e3, 8e3, 0.0, -5e3, -20e3])
+def test_two_edge_chamber_pressures_closed_form_and_numerical_solve(force, extending):
+    """The library's steady pressures equal my hand-derived closed form and a direct numerical solve
+    of the two orifice equations and the force balance, for every opening: they do not depend on it."""
+    v = 0.05 if extending else -0.05  # only the sign matters
+    lib_a, lib_b = hy.two_edge_chamber_pressures_pa(force, v, PS, AP, AR)
+    hand_a, hand_b = _hand_closed_form(force, extending)
+    assert float(lib_a) == pytest.approx(hand_a, rel=1e-12, abs=1e-6)
+    assert float(lib_b) == pytest.approx(hand_b, rel=1e-12, abs=1e-6)
+    speeds = []
+    for opening in (1e-6, 5e-6, math.pi * R_PORT**2):
+        w, pa, pb = _solve_matched_valve(force, extending, opening)
+        assert pa * AP - pb * AR == pytest.approx(force, abs=1e-6 * PS * AP)
+        # brentq on w to ~1e-16 relative: the pressures agree to ~1e-9 of p_s
+        assert pa == pytest.approx(hand_a, abs=1e-9 * PS)
+        assert pb == pytest.approx(hand_b, abs=1e-9 * PS)
+        speeds.append(w)
+    # the opening sets the speed, in proportion (Q ~ a at fixed drops), not the pressures
+    assert speeds[1] / speeds[0] == pytest.approx(5.0, rel=1e-9)
+
+
+def test_two_edge_chamber_pressures_vectorised_and_tank_pressure():
+    f = np.array([30e3, -20e3, 30e3, -20e3])
+    v = np.array([0.1, 0.1, -0.1, -0.1])
+    pa, pb = hy.two_edge_chamber_pressures_pa(f, v, PS, AP, AR)
+    for i in range(4):
+        ha, hb = _hand_closed_form(f[i], v[i] > 0)
+        assert (pa[i], pb[i]) == pytest.approx((ha, hb), rel=1e-12)
+    # a tank pressure p_T: the outlet edge drops to p_T instead of 0; check the force balance and
+    # the drop ratio phi^2 directly
+    pt = 0.3e6
+    pa, pb = hy.two_edge_chamber_pressures_pa(f, v, PS, AP, AR, tank_pressure_pa=pt)
+    phi2 = (AP / AR) ** 2
+    np.testing.assert_allclose(pa * AP - pb * AR, f, rtol=1e-12)
+    np.testing.assert_allclose((PS - pa[:2]) / (pb[:2] - pt), phi2, rtol=1e-12)
+    np.testing.assert_allclose((PS - pb[2:]) / (pa[2:] - pt), 1 / phi2, rtol=1e-12)
+
+
+def test_two_edge_port_factor_is_the_phi_cubed_law():
+    """Same driving force, speed and supply: the two-edge port needs sqrt((1 + phi^3) / phi^3) of
+    Eq 6.33's area extending and sqrt(1 + phi^3) retracting (about 1.23 and 1.72 for 63.5/28.5 mm);
+    checked against the area ratio of the numerically solved valve."""
+    from excavator_sizing import sizing as sz
+
+    phi3 = (AP / AR) ** 3
+    ext, ret = sz.two_edge_port_factor(BORE, ROD)
+    assert ext == pytest.approx(math.sqrt((1 + phi3) / phi3), rel=1e-14)
+    assert ret == pytest.approx(math.sqrt(1 + phi3), rel=1e-14)
+    assert ext == pytest.approx(1.23, abs=0.005) and ret == pytest.approx(1.72, abs=0.005)
+    # at equal flow Q the area goes as 1 / sqrt(drop): ratio sqrt(single drop / meter-in drop)
+    for force in (5e3, 20e3, 35e3):  # driving both ways: below p_s A_r = 36.7 kN
+        _, pa, _ = _solve_matched_valve(force, True, 5e-6)
+        assert math.sqrt((PS - force / AP) / (PS - pa)) == pytest.approx(ext, rel=1e-8)
+        _, _, pb = _solve_matched_valve(-force, False, 5e-6)
+        assert math.sqrt((PS - force / AR) / (PS - pb)) == pytest.approx(ret, rel=1e-8)
+
+
+def test_extending_overrun_cavitates_beyond_ps_ar3_over_ap2():
+    """Extending with a pulling (overrunning) load, the head pressure is zero at
+    |F| = p_s A_r^3 / A_p^2 (about 23.4 kN for 63.5/28.5 mm at 14.5 MPa) and negative beyond:
+    the meter-in side cannot follow and cavitates (a counterbalance valve is needed)."""
+    f_cav = PS * AR**3 / AP**2
+    assert f_cav == pytest.approx(23.4e3, rel=0.002)
+    pa, _ = hy.two_edge_chamber_pressures_pa(np.array([-f_cav, -f_cav * (1 - 1e-6), -f_cav * (1 + 1e-6)]), 0.1, PS, AP, AR)
+    assert abs(pa[0]) <= 1e-9 * PS
+    assert pa[1] > 0 > pa[2]
+    _, pa_num, _ = _solve_matched_valve(-f_cav, True, 5e-6)
+    assert abs(pa_num) <= 1e-8 * PS
