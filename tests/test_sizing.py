@@ -970,3 +970,108 @@ def test_to_dict_is_strict_json_for_a_rod_limited_cylinder():
     res = sz.size_design(load_design(overrides=["soil.critical_force_kn=0.001"]))
     assert any(f["kind"] == "rod-limited" and f["cylinder"] == "boom" for f in res.flags)
     json.dumps(res.to_dict(), allow_nan=False)
+
+
+# --------------------------------------------------------------------------------------------
+# issue 8: load classes, meter pressures, ties, stroke utilisation, engine-limited flow
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("load", sz.LOADS)
+def test_load_classes_follow_the_sign_of_force_times_velocity(design, motions, load):
+    """Each sample's class against sign(F v) computed here from F = tau / r and v = r qd: driving
+    F v > 0, overrunning F v < 0, holding |v| < holding speed (or F v = 0); and the meter-in /
+    meter-out pressures against my two-edge closed form (moving) or the load over its chamber (held)."""
+    bores = np.array([0.0635, 0.05715, 0.0762])
+    ps = design.pump.supply_pressure_pa
+    seen = set()
+    for case in sz.MOTION_CASES:
+        m = motions[(load, case)]
+        cols = sz.timeseries(design, m, bores)
+        for i, j in enumerate(JOINTS):
+            rod = getattr(design.cylinders, j).rod_m
+            ap, aa = piston_area(bores[i]), annulus_area(bores[i], rod)
+            f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
+            v = m.jacobian_m_per_rad[:, i] * m.qd[:, i]
+            driving, held, overrunning = my_classes(f, v)
+            expected = np.where(driving, "driving", np.where(overrunning, "overrunning", "holding"))
+            np.testing.assert_array_equal(cols[f"{j}_load_class"], expected)
+            seen.update(expected.tolist())
+            assert cols[f"{j}_load_class"][0] == cols[f"{j}_load_class"][-1] == "holding"  # at rest at both ends
+            pa, pb = my_two_edge_pressures(f, v, ps, ap, aa)
+            hold = held & ~overrunning
+            p_in = np.where(hold, np.abs(f) / np.where(f >= 0, ap, aa), np.where(v >= 0, pa, pb))
+            p_out = np.where(hold, 0.0, np.where(v >= 0, pb, pa))
+            np.testing.assert_allclose(cols[f"{j}_meter_in_pressure_Pa"], p_in, rtol=1e-12, atol=1e-9 * ps)
+            np.testing.assert_allclose(cols[f"{j}_meter_out_pressure_Pa"], p_out, rtol=1e-12, atol=1e-9 * ps)
+            np.testing.assert_allclose(cols[f"{j}_meter_in_drop_Pa"], ps - p_in, rtol=1e-12, atol=1e-9 * ps)
+    assert seen == {"driving", "holding", "overrunning"}
+
+
+def test_holding_speed_is_a_design_key(design, motions):
+    """A holding speed above every piston speed classes every sample as holding."""
+    fast = load_design(overrides=["sizing.holding_speed_mm_s=100"])
+    m = motions[("digging", "EEE")]
+    assert np.abs(m.jacobian_m_per_rad * m.qd).max() < 0.1
+    cols = sz.timeseries(fast, m)
+    for j in JOINTS:
+        assert set(cols[f"{j}_load_class"]) == {"holding"}
+
+
+def test_argmax_first_treats_peaks_within_1e_9_as_a_tie():
+    assert sz.TIE_RTOL == 1e-9
+    assert sz.argmax_first([1.0, 1.0 + 5e-10, 0.5]) == 0      # within 1e-9: the first wins
+    assert sz.argmax_first([1.0, 1.0 + 2e-9, 0.5]) == 1       # beyond: the larger wins
+    assert sz.argmax_first([0.5, 3.0, 3.0 * (1 - 9e-10), 3.0]) == 1
+    assert sz.argmax_first([0.5, 3.0 * (1 - 9e-10), 3.0]) == 1  # the earlier, slightly smaller peak is a tie
+    assert sz.argmax_first([-2.0, -1.0, -1.0 + 5e-10]) == 1   # negative peaks: relative to |top|
+    assert sz.argmax_first([7.0]) == 0
+
+
+def test_sweep_critical_case_breaks_mirror_ties_by_table_6_4_order(motions):
+    """Mechanical basis, Eq 6.22 (absolute): in free space the time-reversed pairs have equal peaks
+    up to rounding (|tau qd| is even in qd); the critical case is the first of the tied ones in
+    Table 6.4 order, from peaks computed here."""
+    d = load_design(overrides=["sizing.power_basis=mechanical", "sizing.mechanical_power_convention=absolute"])
+    rows = sz.sweep(d)
+    for load in sz.LOADS:
+        peaks = [float(np.abs(motions[(load, c)].torque_nm * motions[(load, c)].qd).sum(axis=1).max())
+                 for c in sz.MOTION_CASES]
+        top = max(peaks)
+        tied = [c for c, p in zip(sz.MOTION_CASES, peaks) if p >= top * (1 - 1e-9)]
+        crit = [r["case"] for r in rows if r["load"] == load and r["critical"]]
+        assert crit == [tied[0]]
+        if load == "free":
+            assert len(tied) == 2 and tied == ["ERE", "RER"]  # the mirror pair: a real tie
+
+
+def test_stroke_utilisation_from_the_pin_geometry(design, result):
+    """|L(range max) - L(range min)| / stroke with my own cylinder lengths; the bucket (about 65 %
+    under the 40 deg floor) is flagged below 90 %, the others are not."""
+    r = joint_ranges(design)
+    lo, hi = my_lengths(design, r[:, 0]), my_lengths(design, r[:, 1])
+    lib_lo = cylinder_lengths(design, r[:, 0][None, :])[0, 2]
+    side = int(np.argmin(np.abs(lo[2][0] - lib_lo)))  # the assembly mode the library follows (checked above)
+    usable = [abs(hi[0][0] - lo[0][0]), abs(hi[1][0] - lo[1][0]), abs(hi[2][0, side] - lo[2][0, side])]
+    flagged = {f["cylinder"] for f in result.flags if f["kind"] == "stroke-utilisation"}
+    for i, j in enumerate(JOINTS):
+        stroke = RAW["cylinders"][j]["stroke_mm"] * 1e-3
+        u = usable[i] / stroke
+        assert u <= 1 + 1e-9
+        assert sz.stroke_utilisation(design)[i] == pytest.approx(u, rel=1e-12)
+        assert result.cylinders[i]["stroke_utilisation"] == pytest.approx(u, rel=1e-12)
+        assert result.cylinders[i]["usable_stroke_mm"] == pytest.approx(usable[i] * 1e3, rel=1e-12)
+        assert (j in flagged) == (u < 0.9)
+    assert flagged == {"bucket"}
+
+
+def test_engine_limited_flow_is_the_hydraulic_engine_power_inequality(design, result):
+    """Q_engine = eta P / p_s; p_s Q / eta <= P <=> Q <= Q_engine, so the engine-flow margin equals
+    the hydraulic engine-power margin (both with the sized bores at the cycle time), and both flag."""
+    ps, eta, rated = design.pump.supply_pressure_pa, design.pump.efficiency, design.engine.rated_power_w
+    q_engine = eta * rated / ps
+    assert q_engine * 6e4 == pytest.approx(17.05, abs=0.01)  # 6.5 hp at 14.5 MPa, eta 0.85
+    pump = result.pump
+    assert pump["engine_limited_flow_m3_s"] == pytest.approx(q_engine, rel=1e-15)
+    assert pump["engine_flow_margin"] == pytest.approx(1 - pump["peak_flow_m3_s"] / q_engine, rel=1e-12)
+    assert pump["engine_flow_margin"] == pytest.approx(result.power_by_basis["hydraulic"]["margin"], rel=1e-12)
+    kinds = {f["kind"] for f in result.flags}
+    assert (pump["engine_flow_margin"] < 0) and {"engine-flow", "engine-power"} <= kinds
