@@ -133,3 +133,36 @@ def test_remedy_rounding_and_smallest_choice():
     assert best is a and others == [b, none]
     assert rm.rod_for_buckling_m(1e4, 1.0, 210e9, 3.5) ** 4 * math.pi ** 3 * 210e9 / 64 == pytest.approx(3.5 * 1e4, rel=1e-12)
     assert math.pi * rm.port_diameter_for_area_m(2e-5) ** 2 / 4 == pytest.approx(2e-5, rel=1e-15)
+
+
+# LIBRARY BUG (found by this test): remedies.smallest sorts candidates by their relative change
+# compared exactly, so two remedies whose changes are equal in exact arithmetic are ordered by
+# rounding noise. On the hydraulic basis the engine-power remedies "engine.rated_power_hp = P/HP"
+# and "duty.cycle_time_s = T P / P_rated" both change their key by P / P_rated - 1: a tie, which the
+# documented rule (ties: the first listed) gives to the engine. With a 5 hp engine the noise picks
+# the cycle time for engine_power but the engine for engine_flow (the same inequality, so the two
+# rows disagree). Proposed fix: in remedies.smallest, treat changes within 1e-9 relative as equal
+# (as sizing.TIE_RTOL does for peaks), e.g. sort on round(change, 9) or compare with
+# math.isclose(rel_tol=1e-9) before falling back to the order listed. This test fails until then.
+@pytest.mark.parametrize("sets", [["engine.rated_power_hp=5"], ["cylinders.bucket.bore_mm=57"]])
+def test_equal_remedy_changes_are_a_tie_won_by_the_first_listed(sets):
+    limits = run_check(sets)
+    power, flow = limits["engine_power"], limits["engine_flow"]
+    assert not power["passed"] and not flow["passed"]
+    assert power["remedy"]["key"] == flow["remedy"]["key"] == "engine.rated_power_hp"
+
+
+# LIBRARY GAP (found by this test): issue 8 asks a remedy on every failing limit (``value: null``
+# when no value of one key alone passes). A valve-port row whose demand has no pressure left across
+# the valve (a driving load above p_s) fails with value None and carries no ``remedy`` at all.
+# Proposed fix in check.py (the ``<j>_valve_port`` block): when ``need`` is infinite attach
+# rm.remedy("cylinders.<j>.bore_mm", None, "no port passes the flow: the driving load needs more than
+# the supply pressure; fix <j>_cylinder_pressure first (bore or supply pressure)"). Fails until then.
+def test_every_failing_limit_carries_a_remedy_even_without_a_value():
+    limits = run_check(["cylinders.bucket.bore_mm=50.8"])
+    port = limits["bucket_valve_port"]
+    assert port["passed"] is False and port["value"] is None
+    for lid, row in limits.items():
+        if not row["passed"]:
+            assert "remedy" in row, lid
+            assert set(row["remedy"]) == {"key", "value", "text"}
