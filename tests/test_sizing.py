@@ -1075,3 +1075,33 @@ def test_engine_limited_flow_is_the_hydraulic_engine_power_inequality(design, re
     assert pump["engine_flow_margin"] == pytest.approx(result.power_by_basis["hydraulic"]["margin"], rel=1e-12)
     kinds = {f["kind"] for f in result.flags}
     assert (pump["engine_flow_margin"] < 0) and {"engine-flow", "engine-power"} <= kinds
+
+
+def test_overrunning_loads_get_a_counterbalance_setting_not_a_bigger_bore(design, result, motions):
+    """Per cylinder, with the sized bores: the peak overrunning force, the load-induced pressure
+    |F| / A_out (annulus extending, piston retracting), the counterbalance setting ratio x its peak,
+    and whether the plain valve's meter-in side cavitates (my two-edge closed form below the vapour
+    pressure); a load-holding flag names the setting."""
+    ratio = RAW["sizing"]["counterbalance_ratio"]
+    ps = design.pump.supply_pressure_pa
+    flags = {f["cylinder"]: f["message"] for f in result.flags if f["kind"] == "load-holding"}
+    for i, j in enumerate(JOINTS):
+        row = result.cylinders[i]
+        rod = getattr(design.cylinders, j).rod_m
+        d = row["catalogue_bore_mm"] * 1e-3
+        ap, aa = piston_area(d), annulus_area(d, rod)
+        f, v = my_split(design, motions, i)
+        _, _, over = my_classes(f, v)
+        assert over.any()
+        p_load = np.abs(f[over]) / np.where(v[over] >= 0, aa, ap)
+        pa, pb = my_two_edge_pressures(f[over], v[over], ps, ap, aa)
+        p_in = np.where(v[over] >= 0, pa, pb)
+        assert row["peak_overrunning_force_N"] == pytest.approx(np.abs(f[over]).max(), rel=1e-12)
+        assert row["peak_load_induced_pressure_Pa"] == pytest.approx(p_load.max(), rel=1e-12)
+        assert row["counterbalance_setting_MPa"] == pytest.approx(ratio * p_load.max() / 1e6, rel=1e-12)
+        assert row["min_meter_in_pressure_overrunning_Pa"] == pytest.approx(p_in.min(), rel=1e-9, abs=1e-6 * ps)
+        assert row["overrun_cavitates"] == bool(np.any(p_in < VAPOUR))
+        assert row["overrunning_fraction"] == pytest.approx(np.mean(over), rel=1e-12)
+        assert f"{row['counterbalance_setting_MPa']:.1f} MPa" in flags[j]
+        assert ("cavitates" in flags[j]) == row["overrun_cavitates"]
+    assert result.cylinders[1]["overrun_cavitates"]  # the arm's 44 kN overrun: beyond what the valve meters
