@@ -400,3 +400,20 @@ def test_scalar_fast_path_equals_the_vectorised_law(direction):
     np.testing.assert_allclose(sca, vec, rtol=1e-12, atol=1e-12 * force)
     assert np.all((vec * v).sum(axis=1) <= 1e-12 * force)  # never drives the machine
     np.testing.assert_array_equal(vec[:5], 0.0)            # zero at rest
+
+
+def test_against_travel_is_eqs_3_39_to_3_44_with_the_edge_normal_along_minus_v():
+    """The default law is the thesis's reaction (Eqs 3.39-3.44, verified above against the
+    equations written out) with the edge angle chosen at each instant so that the edge's normal
+    direction of Eq 3.41, R(phi4) (sin theta_b, -cos theta_b), points against the travel."""
+    rng = np.random.default_rng(8)
+    v = rng.normal(size=(200, 2))
+    v *= (0.01 + rng.random(200))[:, None] / np.linalg.norm(v, axis=1, keepdims=True)  # all above 5 mm/s
+    phi4 = rng.uniform(-np.pi, np.pi, 200)
+    u = v / np.linalg.norm(v, axis=1, keepdims=True)
+    c, s = np.cos(-phi4), np.sin(-phi4)
+    n_b = np.stack([c * -u[:, 0] - s * -u[:, 1], s * -u[:, 0] + c * -u[:, 1]], axis=1)  # R(-phi4) (-u)
+    theta_b = np.arctan2(n_b[:, 0], -n_b[:, 1])
+    thesis = np.array([soil.tip_force_components(F_THESIS_N, SIGMA, tb, p) for tb, p in zip(theta_b, phi4)])
+    got = soil.resistive_tip_force("against-travel", F_THESIS_N, SIGMA, 0.0, phi4, v, 5e-3)
+    np.testing.assert_allclose(got, thesis, rtol=0, atol=1e-9 * F_THESIS_N)
