@@ -1105,3 +1105,23 @@ def test_overrunning_loads_get_a_counterbalance_setting_not_a_bigger_bore(design
         assert f"{row['counterbalance_setting_MPa']:.1f} MPa" in flags[j]
         assert ("cavitates" in flags[j]) == row["overrun_cavitates"]
     assert result.cylinders[1]["overrun_cavitates"]  # the arm's 44 kN overrun: beyond what the valve meters
+
+
+def test_critical_case_of_each_bore_is_the_one_that_sets_it(design, result, motions, loads):
+    """The case named for each bore is the first in envelope order whose governing peak pressure
+    ratio at the optimum (driving over p_s, held over relief / ratio) is the largest, within 1e-9."""
+    ps = design.pump.supply_pressure_pa
+    keys = sz.sized_cases(design)
+    for i, j in enumerate(JOINTS):
+        rod = getattr(design.cylinders, j).rod_m
+        d = result.cylinders[i]["optimal_bore_mm"] * 1e-3
+        ratios = []
+        for k in keys:
+            f, v = my_split(design, motions, i, [k])
+            driving, held, _ = my_classes(f, v)
+            ratios.append(_peak_ratio(push_pull(np.where(driving, f, 0.0)) + push_pull(np.where(held, f, 0.0)),
+                                      d, rod, ps, "working"))
+        top = max(ratios)
+        assert top == pytest.approx(1.0, rel=1e-6)
+        load, case = next(k for k, r in zip(keys, ratios) if r >= top * (1 - 1e-9))
+        assert (result.cylinders[i]["critical_load"], result.cylinders[i]["critical_case"]) == (load, case)
