@@ -703,3 +703,30 @@ def test_soil_reaction_only_resists(design, scenario, formulation):
     mags = np.hypot(*f.T)
     assert mags.max() == pytest.approx(design.soil.critical_force_n, rel=1e-9)
     assert full.any()
+
+
+# LIBRARY BUG (found by this test, issue 8 "one law for sizing and simulation"): the simulation's
+# ExcavatorModel.tip_force keeps its own soil law: always the thesis's bucket-fixed direction
+# (theta_b), with a hard-coded 5 mm/s engagement speed. It ignores soil.direction (default
+# "against-travel", what the sizing uses) and soil.engagement_speed_mm_s. Proposed fix: have
+# ExcavatorModel.tip_force evaluate soil.resistive_tip_force(design.soil.direction, F, sigma, theta_b,
+# phi4, (vx, vy), design.soil.engagement_speed_m_s) (a scalar version of it, for the RHS's speed).
+# This test fails until then (the bucket-fixed case passes already).
+@pytest.mark.parametrize("overrides", [[], ["soil.direction=bucket-fixed"], ["soil.engagement_speed_mm_s=20"]],
+                         ids=["against-travel", "bucket-fixed", "engagement-20mm_s"])
+def test_simulation_soil_law_is_the_sizing_law(overrides):
+    import excavator_sizing as es
+    from excavator_sizing import soil as soil_law
+
+    design = es.load_design(overrides=overrides)
+    model = sim.ExcavatorModel(design)
+    force = soil_law.soil_factors(design)["force_N"]
+    s = design.soil
+    rng = np.random.default_rng(88)
+    for _ in range(200):
+        phi4 = rng.uniform(-np.pi, np.pi)
+        v = rng.normal(size=2) * rng.choice([1e-3, 1e-2, 0.3])
+        expected = soil_law.resistive_tip_force(s.direction, force, s.soil_tool_friction_rad, s.edge_angle_rad,
+                                                phi4, v[None, :], s.engagement_speed_m_s)[0]
+        got = model.tip_force(phi4, v[0], v[1])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * force)
