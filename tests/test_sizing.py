@@ -1125,3 +1125,28 @@ def test_critical_case_of_each_bore_is_the_one_that_sets_it(design, result, moti
         assert top == pytest.approx(1.0, rel=1e-6)
         load, case = next(k for k, r in zip(keys, ratios) if r >= top * (1 - 1e-9))
         assert (result.cylinders[i]["critical_load"], result.cylinders[i]["critical_case"]) == (load, case)
+
+
+# LIBRARY BUG (found by this test): size_design's "undersized" flag ("needs more than the supply
+# pressure") fires on any non-overrunning sample with a negative valve drop, HOLDING samples
+# included, although the sizing deliberately lets held loads reach relief / ratio (trapped oil, not
+# the pump, carries them) and check_design's <j>_cylinder_pressure judges driving samples only. With
+# a holding speed of 30 mm/s the bucket is sized by its held loads and then flagged undersized.
+# Proposed fix in sizing.size_design: neg = (valve_drop < 0) & (load_class == "driving").
+# This test fails until then.
+def test_undersized_flag_judges_driving_loads_only():
+    d = load_design(overrides=["sizing.holding_speed_mm_s=30"])
+    res = sz.size_design(d)
+    ms = {k: sz.case_motion(d, k[1], k[0]) for k in sz.sized_cases(d)}
+    ps = d.pump.supply_pressure_pa
+    mine = set()
+    for i, j in enumerate(JOINTS):
+        rod = getattr(d.cylinders, j).rod_m
+        bore = res.cylinders[i]["catalogue_bore_mm"] * 1e-3
+        f, v = my_split(d, ms, i)
+        driving, _, _ = my_classes(f, v, 30e-3)
+        dp = np.abs(f / np.where(f >= 0, piston_area(bore), annulus_area(bore, rod)))
+        if np.any(dp[driving] > ps):
+            mine.add(j)
+    assert res.cylinders[2]["sized_by"] == "holding"
+    assert {f["cylinder"] for f in res.flags if f["kind"] == "undersized"} == mine
