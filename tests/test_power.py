@@ -294,3 +294,18 @@ def test_mechanical_convention_of_the_power_model(design, cat_bores, convention)
         pos = sz.power_model(design, cat_bores, "working", "positive").peak_w(T, "mechanical")
         ab = sz.power_model(design, cat_bores, "working", "absolute").peak_w(T, "mechanical")
         assert ab > pos  # the envelope has braking joints: Eq 6.22 counts them
+
+
+def test_power_model_time_scaling_with_the_bucket_fixed_soil():
+    """With the thesis's bucket-fixed direction the gate's speed is the tip speed against f_hat,
+    -f_hat . v, also 1 / T: the model's torques equal fresh inverse dynamics at each T."""
+    design = load_design(overrides=["soil.direction=bucket-fixed"])
+    bores = np.array([0.0635, 0.0635, 0.0635])
+    model = sz.power_model(design, bores, "working")
+    for T in (7.0, 400.0):
+        for k, (load, case) in enumerate(sz.sized_cases(design)):
+            m = sz.case_motion(design, case, load, T)
+            np.testing.assert_allclose(model.torques_nm(T)[k], m.torque_nm, rtol=0,
+                                       atol=1e-9 * np.abs(m.torque_nm).max())
+        for basis in pw.BASES:
+            assert model.peak_w(T, basis) == pytest.approx(direct_peak(design, bores, T, basis), rel=1e-9)
