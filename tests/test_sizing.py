@@ -7,10 +7,17 @@ Every number the library returns is checked against a reference computed HERE, i
   bucket cylinder from our own circle intersection of the four-bar D-L-K-G;
 * forces, pressures, flows: F = tau / r, A_p = pi D^2 / 4, A_a = pi (D^2 - d^2) / 4 evaluated here;
   piston velocity by central differences in time of the cylinder lengths;
+* load classes (issue 8): each sample classed HERE by the sign of F v (driving F v > 0, overrunning
+  F v < 0, holding |v| < sizing.holding_speed_mm_s or F v = 0), read from the TOML file's keys;
 * bores: the closed form of Eq 6.29 (the peak of max(push / A_p, pull / A_a) is monotone in D, so
-  D_opt = max(sqrt(4 push / (pi p_s)), sqrt(4 pull / (pi p_s) + d^2)); full-area rule
-  sqrt(4 max|F| / (pi p_s))); catalogues read from the CSV files with the csv module;
-* ports: the demand |Q(t)| against (1 - m) C_d pi r^2 sqrt(2 dp_v / rho) (Eq 6.33) evaluated here;
+  D = max(sqrt(4 push / (pi p)), sqrt(4 pull / (pi p) + d^2)); full-area rule
+  sqrt(4 max(push, pull) / (pi p))), on the driving peaks at p = p_s and on the held (holding and
+  overrunning) peaks at p = valves.max_pressure_mpa / sizing.counterbalance_ratio, the bore being the
+  larger; catalogues read from the CSV files with the csv module;
+* ports: the demand against (1 - m) C_d pi r^2 sqrt(2 dp / rho) evaluated here, dp = p_s - |F| / A
+  over the driving samples for Eq 6.33, and dp = p_s - p_in with p_in from my hand-derived two-edge
+  steady state (checked against a numerical solve in test_hydraulics) over the driving and the
+  non-cavitating overrunning samples for the two-edge model;
 * buckling: Euler pi^2 E (pi d^4 / 64) / L^2 with L = brackets + end caps + barrel + stroke read
   from the TOML file itself;
 * soil headline numbers: Eqs 3.36 and 3.38 written out.
