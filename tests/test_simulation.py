@@ -705,13 +705,9 @@ def test_soil_reaction_only_resists(design, scenario, formulation):
     assert full.any()
 
 
-# LIBRARY BUG (found by this test, issue 8 "one law for sizing and simulation"): the simulation's
-# ExcavatorModel.tip_force keeps its own soil law: always the thesis's bucket-fixed direction
-# (theta_b), with a hard-coded 5 mm/s engagement speed. It ignores soil.direction (default
-# "against-travel", what the sizing uses) and soil.engagement_speed_mm_s. Proposed fix: have
-# ExcavatorModel.tip_force evaluate soil.resistive_tip_force(design.soil.direction, F, sigma, theta_b,
-# phi4, (vx, vy), design.soil.engagement_speed_m_s) (a scalar version of it, for the RHS's speed).
-# This test fails until then (the bucket-fixed case passes already).
+# Issue 8, one soil law for sizing and simulation: the simulation model's tip force is the sizing's
+# resistive law for every soil.direction and engagement speed (this test failed against eng a98f6cc,
+# whose model kept the bucket-fixed direction and a hard-coded 5 mm/s; fixed in eng 8397a5d).
 @pytest.mark.parametrize("overrides", [[], ["soil.direction=bucket-fixed"], ["soil.engagement_speed_mm_s=20"]],
                          ids=["against-travel", "bucket-fixed", "engagement-20mm_s"])
 def test_simulation_soil_law_is_the_sizing_law(overrides):
