@@ -874,3 +874,26 @@ def test_cli_says_what_a_large_run_costs_before_it_starts(tmp_path):
     assert json.loads(result.stdout)["samples"] == samples
     quiet = CliRunner().invoke(main, args + ["--quiet"], env={"NO_COLOR": "1"})
     assert quiet.exit_code == 0 and quiet.stderr == ""
+
+
+# Issue 8, one soil law for sizing and simulation: the simulation model's tip force is the sizing's
+# resistive law for every soil.direction and engagement speed (this test failed against eng a98f6cc,
+# whose model kept the bucket-fixed direction and a hard-coded 5 mm/s; fixed in eng 8397a5d).
+@pytest.mark.parametrize("overrides", [[], ["soil.direction=bucket-fixed"], ["soil.engagement_speed_mm_s=20"]],
+                         ids=["against-travel", "bucket-fixed", "engagement-20mm_s"])
+def test_simulation_soil_law_is_the_sizing_law(overrides):
+    import excavator_sizing as es
+    from excavator_sizing import soil as soil_law
+
+    design = es.load_design(overrides=overrides)
+    model = sim.ExcavatorModel(design)
+    force = soil_law.soil_factors(design)["force_N"]
+    s = design.soil
+    rng = np.random.default_rng(88)
+    for _ in range(200):
+        phi4 = rng.uniform(-np.pi, np.pi)
+        v = rng.normal(size=2) * rng.choice([1e-3, 1e-2, 0.3])
+        expected = soil_law.resistive_tip_force(s.direction, force, s.soil_tool_friction_rad, s.edge_angle_rad,
+                                                phi4, v[None, :], s.engagement_speed_m_s)[0]
+        got = model.tip_force(phi4, v[0], v[1])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * force)

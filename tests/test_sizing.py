@@ -7,10 +7,17 @@ Every number the library returns is checked against a reference computed HERE, i
   bucket cylinder from our own circle intersection of the four-bar D-L-K-G;
 * forces, pressures, flows: F = tau / r, A_p = pi D^2 / 4, A_a = pi (D^2 - d^2) / 4 evaluated here;
   piston velocity by central differences in time of the cylinder lengths;
+* load classes (issue 8): each sample classed HERE by the sign of F v (driving F v > 0, overrunning
+  F v < 0, holding |v| < sizing.holding_speed_mm_s or F v = 0), read from the TOML file's keys;
 * bores: the closed form of Eq 6.29 (the peak of max(push / A_p, pull / A_a) is monotone in D, so
-  D_opt = max(sqrt(4 push / (pi p_s)), sqrt(4 pull / (pi p_s) + d^2)); full-area rule
-  sqrt(4 max|F| / (pi p_s))); catalogues read from the CSV files with the csv module;
-* ports: the demand |Q(t)| against (1 - m) C_d pi r^2 sqrt(2 dp_v / rho) (Eq 6.33) evaluated here;
+  D = max(sqrt(4 push / (pi p)), sqrt(4 pull / (pi p) + d^2)); full-area rule
+  sqrt(4 max(push, pull) / (pi p))), on the driving peaks at p = p_s and on the held (holding and
+  overrunning) peaks at p = valves.max_pressure_mpa / sizing.counterbalance_ratio, the bore being the
+  larger; catalogues read from the CSV files with the csv module;
+* ports: the demand against (1 - m) C_d pi r^2 sqrt(2 dp / rho) evaluated here, dp = p_s - |F| / A
+  over the driving samples for Eq 6.33, and dp = p_s - p_in with p_in from my hand-derived two-edge
+  steady state (checked against a numerical solve in test_hydraulics) over the driving and the
+  non-cavitating overrunning samples for the two-edge model;
 * buckling: Euler pi^2 E (pi d^4 / 64) / L^2 with L = brackets + end caps + barrel + stroke read
   from the TOML file itself;
 * soil headline numbers: Eqs 3.36 and 3.38 written out.
@@ -147,6 +154,11 @@ def envelope_forces(design, motions):
     return out
 
 
+@pytest.fixture(scope="module")
+def loads(design, motions):
+    return my_loads(design, motions)
+
+
 def push_pull(f):
     return float(max(np.max(f), 0.0)), float(max(np.max(-f), 0.0))
 
@@ -162,6 +174,70 @@ def my_peak_pressure(f, d, rod, rule):
     if rule == "full":
         return max(push, pull) / piston_area(d)
     return max(push / piston_area(d), pull / annulus_area(d, rod))
+
+
+# load classes, held-load limit, two-edge valve (issue 8), rebuilt here from their definitions
+HOLDING_SPEED = RAW["sizing"]["holding_speed_mm_s"] * 1e-3  # [m/s]
+P_HELD = RAW["valves"]["max_pressure_mpa"] * 1e6 / RAW["sizing"]["counterbalance_ratio"]  # relief / ratio [Pa]
+VAPOUR = RAW["fluid"]["vapour_pressure_kpa"] * 1e3  # gauge [Pa]
+
+
+def my_classes(f, v, holding_speed=HOLDING_SPEED):
+    """(driving, held, overrunning) masks from the sign of F v: driving F v > 0; holding |v| below the
+    holding speed or F v == 0; overrunning F v < 0 while moving; held = holding or overrunning."""
+    fv = f * v
+    holding = (np.abs(v) < holding_speed) | (fv == 0.0)
+    driving = (fv > 0.0) & ~holding
+    return driving, ~driving, (fv < 0.0) & ~holding
+
+
+def my_bore(push, pull, rod, p, rule):
+    """Closed form of Eq 6.29 at pressure p; NaN where the rod-sized piston already carries the load."""
+    if rule == "full":
+        d = math.sqrt(4 * max(push, pull) / (math.pi * p))
+        return d if d > 0 else math.nan
+    if pull <= 0 and math.sqrt(4 * push / (math.pi * p)) <= rod:
+        return math.nan
+    return closed_form_bore(push, pull, rod, p, rule)
+
+
+def my_two_edge_pressures(f, v, ps, ap, ar):
+    """Chamber pressures (p_A, p_B) of a matched 4-way valve, derived by hand (tank at 0 gauge).
+
+    Extending: A_p v = C a sqrt(2 (p_s - p_A) / rho), A_r v = C a sqrt(2 p_B / rho), so
+    p_s - p_A = phi^2 p_B (phi = A_p / A_r); with p_A A_p - p_B A_r = F:
+    p_B = (p_s A_p - F) / (phi^2 A_p + A_r). Retracting (P->B, A->T): p_s - p_B = p_A / phi^2, so
+    p_A = (F + p_s A_r) / (A_p + A_r / phi^2). Checked against a numerical solve in test_hydraulics.
+    """
+    phi2 = (ap / ar) ** 2
+    pb_e = (ps * ap - f) / (phi2 * ap + ar)
+    pa_r = (f + ps * ar) / (ap + ar / phi2)
+    ext = v >= 0
+    return np.where(ext, ps - phi2 * pb_e, pa_r), np.where(ext, pb_e, ps - pa_r / phi2)
+
+
+def my_split(design, motions, joint_index, keys=None):
+    """(F, v) concatenated over the sizing envelope for one cylinder, F = tau / r, v = r qd."""
+    keys = sz.sized_cases(design) if keys is None else keys
+    i = joint_index
+    f = np.concatenate([motions[k].torque_nm[:, i] / motions[k].jacobian_m_per_rad[:, i] for k in keys])
+    v = np.concatenate([motions[k].jacobian_m_per_rad[:, i] * motions[k].qd[:, i] for k in keys])
+    return f, v
+
+
+def my_loads(design, motions):
+    """Per cylinder: driving (push, pull) and held (push, pull) peaks over the envelope, from my classes."""
+    out = {}
+    for i, j in enumerate(JOINTS):
+        f, v = my_split(design, motions, i)
+        driving, held, _ = my_classes(f, v)
+        out[j] = push_pull(np.where(driving, f, 0.0)) + push_pull(np.where(held, f, 0.0))
+    return out
+
+
+def my_optimal_bore(loads, rod, ps, rule):
+    push, pull, push_h, pull_h = loads
+    return float(np.fmax(my_bore(push, pull, rod, ps, rule), my_bore(push_h, pull_h, rod, P_HELD, rule)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -253,9 +329,23 @@ def test_case_endpoints_rejects_a_bad_case(design):
 
 @pytest.mark.parametrize("load", sz.LOADS)
 def test_err_and_ree_are_time_reverses(design, motions, load):
-    """q_ERR(t) = q_REE(T - t), qd flips sign, qdd is the same; the torque (M qdd + C(qd, qd) + g
-    + soil(q)) is even in qd, so tau_ERR(t) = tau_REE(T - t), and the peaks are equal."""
+    """q_ERR(t) = q_REE(T - t), qd flips sign, qdd is the same. In free space the torque
+    (M qdd + C(qd, qd) + g) is even in qd, so tau_ERR(t) = tau_REE(T - t), and the peaks are equal.
+    Digging: the resistive soil reaction opposes the tip's velocity (issue 8), so it is odd in qd and
+    the mirror holds for the free-space part only: tau_dig - tau_free flips sign under the reversal."""
     a, b = motions[(load, "ERR")], motions[(load, "REE")]
+    if load == "digging":
+        fa, fb = motions[("free", "ERR")], motions[("free", "REE")]
+        rev = slice(None, None, -1)
+        np.testing.assert_allclose(a.tip_force_n, -b.tip_force_n[rev], rtol=0, atol=1e-9 * np.abs(a.tip_force_n).max())
+        for k in range(3):
+            soil_a = a.torque_nm[:, k] - fa.torque_nm[:, k]
+            soil_b = b.torque_nm[:, k] - fb.torque_nm[:, k]
+            scale = np.abs(a.torque_nm[:, k]).max()
+            assert np.abs(soil_a).max() > 1e-3 * scale  # the soil does load this joint
+            np.testing.assert_allclose(soil_a, -soil_b[rev], rtol=0, atol=1e-9 * scale)
+            np.testing.assert_allclose(fa.torque_nm[:, k], fb.torque_nm[rev, k], rtol=0, atol=1e-9 * scale)
+        return
     rev = slice(None, None, -1)
     scale_q = np.abs(a.q).max()
     np.testing.assert_allclose(a.q, b.q[rev], rtol=0, atol=1e-12 * scale_q)
@@ -270,6 +360,10 @@ def test_err_and_ree_are_time_reverses(design, motions, load):
 
 def test_sweep_reports_equal_err_ree_peaks_and_my_peaks(design, motions, result):
     by = {(r["load"], r["case"]): r for r in result.sweep}
+    bores = [r["catalogue_bore_mm"] * 1e-3 for r in result.cylinders]
+    rods = [c.rod_m for c in design.cylinders]
+    ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
+    pump_peak = {}
     assert set(by) == {(load, c) for load in sz.LOADS for c in sz.MOTION_CASES}
     for j in JOINTS:
         e, r = by[("free", "ERR")][f"{j}_peak_torque_Nm"], by[("free", "REE")][f"{j}_peak_torque_Nm"]
@@ -280,14 +374,26 @@ def test_sweep_reports_equal_err_ree_peaks_and_my_peaks(design, motions, result)
             assert row[f"{j}_peak_torque_Nm"] == pytest.approx(np.abs(m.torque_nm[:, i]).max(), rel=1e-12)
             f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
             assert row[f"{j}_peak_force_N"] == pytest.approx(np.abs(f).max(), rel=1e-12)
-        total = np.abs(m.torque_nm * m.qd).sum(axis=1)
-        assert row["peak_total_power_W"] == pytest.approx(total.max(), rel=1e-12)
-    # the critical case of each load is the one with the largest peak total power
+        jp = m.torque_nm * m.qd
+        assert row["peak_total_power_W"] == pytest.approx(np.abs(jp).sum(axis=1).max(), rel=1e-12)  # Eq 6.22
+        assert row["peak_total_power_positive_W"] == pytest.approx(np.maximum(jp, 0).sum(axis=1).max(), rel=1e-12)
+        assert row["bores"] == "sized"
+        # hydraulic basis with the sized (catalogue) bores the rows name: p_s sum |A_filled v| / eta
+        v = m.jacobian_m_per_rad * m.qd
+        flow = sum(np.abs(np.where(v[:, i] >= 0, piston_area(bores[i]), annulus_area(bores[i], rods[i])) * v[:, i])
+                   for i in range(3))
+        pump_peak[key] = float((ps * flow / eta).max())
+        assert row["peak_pump_power_W"] == pytest.approx(pump_peak[key], rel=1e-12)
+    # the critical case of each load is the one with the largest peak power on the gated basis
+    # (hydraulic), peaks within 1e-9 relative being a tie won by the first in Table 6.4 order
+    assert design.sizing.power_basis == "hydraulic"
     for load in sz.LOADS:
+        peaks = [pump_peak[(load, c)] for c in sz.MOTION_CASES]
+        top = max(peaks)
+        best = next(c for c, x in zip(sz.MOTION_CASES, peaks) if x >= top * (1 - 1e-9))
         rows = [r for r in result.sweep if r["load"] == load]
-        best = max(rows, key=lambda r: r["peak_total_power_W"])
-        assert [r["case"] for r in rows if r["critical"]] == [best["case"]]
-        assert result.critical[load] == best["case"]
+        assert [r["case"] for r in rows if r["critical"]] == [best]
+        assert result.critical[load] == best
 
 
 # --------------------------------------------------------------------------------------------
@@ -365,101 +471,134 @@ def test_timeseries_pressures_valve_drops_and_flows(design, motions, rule):
         assert {-1.0, 1.0} <= signs  # both the piston and the annulus branch are exercised
 
 
-def test_undersized_design_bores_give_negative_valve_drops_never_nan(design, motions):
-    """The reference design's own 63.5 mm bores do not hold the digging load of the bucket
-    cylinder: its valve drop goes negative; nothing downstream is NaN."""
-    cols = sz.timeseries(design, motions[("digging", "EEE")])
+def test_undersized_design_bores_give_negative_valve_drops_never_nan(design, motions, loads):
+    """A 2 in (50.8 mm) bucket bore does not hold the bucket's driving digging push (38 kN needs
+    more than p_s over its piston): its valve drop goes negative; nothing downstream is NaN.
+    (The reference design's own 63.5 mm bores now hold every driving load: the resistive soil no
+    longer loads the bucket at rest at its dead point.)"""
+    push = loads["bucket"][0]
+    assert push / piston_area(0.0635) <= design.pump.supply_pressure_pa < push / piston_area(0.0508)
+    cols = sz.timeseries(design, motions[("digging", "EEE")], [0.0635, 0.0635, 0.0508])
     assert cols["bucket_valve_drop_Pa"].min() < 0
     for name, arr in cols.items():
-        assert np.all(np.isfinite(arr)), name
+        if name.endswith("_load_class"):
+            assert set(arr) <= {"driving", "holding", "overrunning"}, name
+        else:
+            assert np.all(np.isfinite(arr)), name
 
 
 # --------------------------------------------------------------------------------------------
 # bores (Eq 6.29)
 # --------------------------------------------------------------------------------------------
-def test_envelope_peak_forces_match_my_rebuild(result, envelope_forces):
+def test_envelope_peak_forces_match_my_rebuild(design, motions, result, loads, envelope_forces):
+    """Peak driving and held forces against my own classification by the sign of F v."""
     for i, j in enumerate(JOINTS):
-        push, pull = push_pull(envelope_forces[j])
+        push, pull, push_h, pull_h = loads[j]
         row = result.cylinders[i]
         assert row["cylinder"] == j
         assert row["peak_push_force_N"] == pytest.approx(push, rel=1e-12)
         assert row["peak_pull_force_N"] == pytest.approx(pull, rel=1e-12)
         assert row["peak_force_N"] == pytest.approx(max(push, pull), rel=1e-12)
+        assert row["peak_held_push_force_N"] == pytest.approx(push_h, rel=1e-12)
+        assert row["peak_held_pull_force_N"] == pytest.approx(pull_h, rel=1e-12)
+        # every sample is in one of the two sets, so together they give the envelope's peaks
+        assert max(push, push_h) == pytest.approx(push_pull(envelope_forces[j])[0], rel=1e-15)
+        assert max(pull, pull_h) == pytest.approx(push_pull(envelope_forces[j])[1], rel=1e-15)
+        assert row["peak_compression_force_N"] == pytest.approx(push_pull(envelope_forces[j])[0], rel=1e-15)
 
 
-def test_optimal_bore_puts_peak_pressure_on_supply_working_area_rule(design, result, envelope_forces):
+def _peak_ratio(loads, d, rod, ps, rule):
+    """max(driving peak pressure / p_s, held peak pressure / p_held) at bore d: 1 at the optimum."""
+    push, pull, push_h, pull_h = loads
+    if rule == "full":
+        return max(max(push, pull) / piston_area(d) / ps, max(push_h, pull_h) / piston_area(d) / P_HELD)
+    return max(max(push / piston_area(d), pull / annulus_area(d, rod)) / ps,
+               max(push_h / piston_area(d), pull_h / annulus_area(d, rod)) / P_HELD)
+
+
+@pytest.mark.parametrize("rule", sz.AREA_RULES)
+def test_optimal_bore_puts_the_governing_peak_pressure_on_its_limit(design, result, loads, rule):
+    """Eq 6.29 on the driving loads at p_s and on the held loads at relief / ratio: the optimum is
+    the larger of the two closed forms, where the governing peak pressure equals its limit."""
     ps = design.pump.supply_pressure_pa
+    key = "optimal_bore_mm" if rule == "working" else "optimal_bore_full_area_mm"
     for i, j in enumerate(JOINTS):
         rod = getattr(design.cylinders, j).rod_m
-        f = envelope_forces[j]
-        push, pull = push_pull(f)
-        d = result.cylinders[i]["optimal_bore_mm"] * 1e-3
+        d = result.cylinders[i][key] * 1e-3
         assert d > rod
-        # max(push / A_p, pull / A_annulus) at the optimum is the supply pressure (issue: 1e-6)
-        peak = max(push / piston_area(d), pull / annulus_area(d, rod))
-        assert peak == pytest.approx(ps, rel=1e-6)
-        # and the bore equals the closed form of Eq 6.29 with the working areas
-        assert d == pytest.approx(closed_form_bore(push, pull, rod, ps, "working"), rel=1e-9)
+        assert d == pytest.approx(my_optimal_bore(loads[j], rod, ps, rule), rel=1e-12)
+        assert _peak_ratio(loads[j], d, rod, ps, rule) == pytest.approx(1.0, rel=1e-6)  # issue: 1e-6
         # any smaller bore is undersized, any larger oversized
-        assert my_peak_pressure(f, d * (1 - 1e-6), rod, "working") > ps
-        assert my_peak_pressure(f, d * (1 + 1e-6), rod, "working") < ps
+        assert _peak_ratio(loads[j], d * (1 - 1e-6), rod, ps, rule) > 1
+        assert _peak_ratio(loads[j], d * (1 + 1e-6), rod, ps, rule) < 1
+        if rule == "working":
+            push, pull, push_h, pull_h = loads[j]
+            d_drive, d_hold = my_bore(push, pull, rod, ps, rule), my_bore(push_h, pull_h, rod, P_HELD, rule)
+            assert result.cylinders[i]["optimal_bore_driving_mm"] * 1e-3 == pytest.approx(d_drive, rel=1e-12, nan_ok=True)
+            assert result.cylinders[i]["optimal_bore_holding_mm"] * 1e-3 == pytest.approx(d_hold, rel=1e-12, nan_ok=True)
+            assert result.cylinders[i]["sized_by"] == ("holding" if d_hold > d_drive else "driving")
+        else:
+            # the annulus rule never needs a smaller bore than the full-area rule
+            assert result.cylinders[i]["optimal_bore_mm"] >= result.cylinders[i]["optimal_bore_full_area_mm"] * (1 - 1e-12)
 
 
-def test_optimal_bore_full_area_rule_is_the_closed_form(design, result, envelope_forces):
+def test_braking_loads_do_not_size_the_bore(design, loads, envelope_forces):
+    """Issue 8: a held (overrunning) load is judged at relief / ratio, not at p_s. The arm's largest
+    pull (about 44 kN) is a braking load: sized at p_s it would ask for a bigger bore than the one
+    the held-load limit asks; over the annulus it needs more than the full-area rule."""
     ps = design.pump.supply_pressure_pa
-    for i, j in enumerate(JOINTS):
-        f = envelope_forces[j]
-        d = result.cylinders[i]["optimal_bore_full_area_mm"] * 1e-3
-        assert np.abs(f).max() / piston_area(d) == pytest.approx(ps, rel=1e-6)
-        assert d == pytest.approx(math.sqrt(4 * np.abs(f).max() / (math.pi * ps)), rel=1e-9)
-        # the annulus rule never needs a smaller bore than the full-area rule
-        assert result.cylinders[i]["optimal_bore_mm"] >= result.cylinders[i]["optimal_bore_full_area_mm"] * (1 - 1e-12)
-
-
-def test_boom_pulls_hardest_so_the_annulus_rule_gives_a_larger_bore(result):
-    """Erratum 10: the boom's critical load is a pull; over the annulus it needs a bigger bore."""
-    boom = result.cylinders[0]
-    assert boom["peak_pull_force_N"] > boom["peak_push_force_N"]
-    assert boom["optimal_bore_mm"] > boom["optimal_bore_full_area_mm"] * 1.05
+    rod = design.cylinders.arm.rod_m
+    push, pull, push_h, pull_h = loads["arm"]
+    assert pull_h > 10 * pull and pull_h == pytest.approx(push_pull(envelope_forces["arm"])[1], rel=1e-15)
+    as_if_driving = closed_form_bore(push, pull_h, rod, ps, "working")
+    assert as_if_driving > my_optimal_bore(loads["arm"], rod, ps, "working") * 1.05
+    assert my_optimal_bore(loads["arm"], rod, ps, "working") > my_optimal_bore(loads["arm"], rod, ps, "full") * 1.05
+    # the boom never pulls while driving its load (erratum 10's pull was the soil at rest and braking)
+    assert loads["boom"][1] == 0.0
 
 
 @pytest.mark.parametrize("series", ["imperial", "iso3320"])
 def test_catalogue_bore_is_the_smallest_catalogue_entry_at_or_above_the_optimum(series):
     design = load_design(overrides=[f"sizing.bore_catalogue={series}"]) if series != "imperial" else load_design()
     res = sz.size_design(design)
+    ms = {(load, case): sz.case_motion(design, case, load) for load, case in sz.sized_cases(design)}
+    mine = my_loads(design, ms)
     sizes = read_catalogue("bores.csv", series)
+    ps = design.pump.supply_pressure_pa
     for i, j in enumerate(JOINTS):
         row = res.cylinders[i]
         rod = getattr(design.cylinders, j).rod_m
-        expected = smallest_at_or_above(row["optimal_bore_mm"] * 1e-3, sizes, above=rod)
+        expected = smallest_at_or_above(my_optimal_bore(mine[j], rod, ps, "working"), sizes, above=rod)
         assert row["bore_catalogue"] == series
         assert row["catalogue_bore_mm"] == pytest.approx(expected * 1e3, rel=1e-15)
         assert row["catalogue_bore_in"] == pytest.approx(expected / 0.0254, rel=1e-12)
         assert any(abs(row["catalogue_bore_mm"] - s * 1e3) < 1e-9 for s in sizes)
-        # at the catalogue bore the peak pressure (working rule) is within the supply
-        assert row["peak_pressure_at_catalogue_bore_Pa"] <= design.pump.supply_pressure_pa
-    if series == "iso3320":
-        assert [r["catalogue_bore_mm"] for r in res.cylinders] == pytest.approx([63.0, 80.0, 80.0])
-    else:
-        assert [r["catalogue_bore_in"] for r in res.cylinders] == pytest.approx([2.5, 2.75, 3.0])
+        # at the catalogue bore the driving loads are within the supply, the held ones within relief / ratio
+        assert row["peak_pressure_at_catalogue_bore_Pa"] <= ps
+        assert row["peak_held_pressure_at_catalogue_bore_Pa"] <= P_HELD
+        assert _peak_ratio(mine[j], expected, rod, ps, "working") <= 1.0
 
 
-def test_peak_pressure_curve_is_monotone_and_crosses_the_supply_at_the_optimum(design, result, envelope_forces):
+def test_peak_pressure_curve_is_monotone_and_crosses_the_limit_at_the_optimum(design, result, loads):
     ps = design.pump.supply_pressure_pa
     for i, j in enumerate(JOINTS):
         rod = getattr(design.cylinders, j).rod_m
+        push, pull, push_h, pull_h = loads[j]
         curve = result.bore_curves[j]
-        d, p, pf = curve["bore_m"], curve["peak_pressure_pa"], curve["peak_pressure_full_area_pa"]
+        d, p, pf, ph = curve["bore_m"], curve["peak_pressure_pa"], curve["peak_pressure_full_area_pa"], curve["peak_held_pressure_pa"]
         assert np.all(np.diff(d) > 0)
-        assert np.all(np.diff(p) < 0) and np.all(np.diff(pf) < 0)
-        mine = np.array([my_peak_pressure(envelope_forces[j], x, rod, "working") for x in d])
-        np.testing.assert_allclose(p, mine, rtol=1e-12)
+        assert np.all(np.diff(p) < 0) and np.all(np.diff(pf) < 0) and np.all(np.diff(ph) < 0)
+        np.testing.assert_allclose(p, np.maximum(push / piston_area(d), pull / annulus_area(d, rod)), rtol=1e-12)
+        np.testing.assert_allclose(pf, max(push, pull) / piston_area(d), rtol=1e-12)
+        np.testing.assert_allclose(ph, np.maximum(push_h / piston_area(d), pull_h / annulus_area(d, rod)), rtol=1e-12)
+        assert curve["held_pressure_limit_pa"] == pytest.approx(P_HELD, rel=1e-15)
+        ratio = np.maximum(p / ps, ph / P_HELD)
         d_opt = result.cylinders[i]["optimal_bore_mm"] * 1e-3
         assert d[0] < d_opt < d[-1]
-        assert np.all(p[d < d_opt] > ps) and np.all(p[d > d_opt] < ps)
+        assert np.all(ratio[d < d_opt] > 1) and np.all(ratio[d > d_opt] < 1)
         # linear interpolation of the curve's crossing lands on the optimum to the grid's accuracy
         k = np.searchsorted(d, d_opt)
-        d_cross = d[k - 1] + (ps - p[k - 1]) * (d[k] - d[k - 1]) / (p[k] - p[k - 1])
+        d_cross = d[k - 1] + (1 - ratio[k - 1]) * (d[k] - d[k - 1]) / (ratio[k] - ratio[k - 1])
         assert d_cross == pytest.approx(d_opt, rel=(d[k] - d[k - 1]) / d_opt)
 
 
@@ -477,22 +616,36 @@ def test_optimal_bore_function_direct():
 # --------------------------------------------------------------------------------------------
 # valve ports (Eq 6.33)
 # --------------------------------------------------------------------------------------------
-def my_demand(design, motions, bores):
-    """Per cylinder, |Q| and dp_v over the sizing envelope with the given bores, computed here."""
+def my_demand(design, motions, bores, keys=None):
+    """Per cylinder, the port demand over the sizing envelope with the given bores, computed here.
+
+    Returns {joint: {"single-orifice": (|Q|, p_s - |dp|), "two-edge": (Q_in, p_s - p_in)}}: Eq 6.33
+    over the driving samples; two edges over the driving samples and the overrunning samples whose
+    meter-in chamber stays above the vapour pressure (the others need a load-holding valve). Flows
+    of the samples left out are set to 0 (they ask nothing of the port).
+    """
     ps = design.pump.supply_pressure_pa
     out = {}
     for i, j in enumerate(JOINTS):
         rod = getattr(design.cylinders, j).rod_m
         ap, aa = piston_area(bores[i]), annulus_area(bores[i], rod)
-        qs, dps = [], []
-        for k in sz.sized_cases(design):
-            m = motions[k]
-            f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
-            v = m.jacobian_m_per_rad[:, i] * m.qd[:, i]
-            qs.append(np.abs(np.where(v >= 0, ap, aa) * v))
-            dps.append(ps - np.abs(f / np.where(f >= 0, ap, aa)))
-        out[j] = (np.concatenate(qs), np.concatenate(dps))
+        f, v = my_split(design, motions, i, keys)
+        driving, _, overrunning = my_classes(f, v)
+        q = np.abs(np.where(v >= 0, ap, aa) * v)
+        pa, pb = my_two_edge_pressures(f, v, ps, ap, aa)
+        p_in = np.where(v >= 0, pa, pb)
+        metered = driving | (overrunning & (p_in >= VAPOUR))
+        out[j] = {"single-orifice": (np.where(driving, q, 0.0), ps - np.abs(f / np.where(f >= 0, ap, aa))),
+                  "two-edge": (np.where(metered, q, 0.0), ps - p_in)}
     return out
+
+
+def my_port_area(q, dp, cd, rho, margin):
+    """Smallest area with |Q| <= (1 - m) C_d A sqrt(2 dp / rho) at every sample that passes flow."""
+    use = q > 0
+    if np.any(dp[use] <= 0):
+        return math.inf
+    return float(np.max(q[use] / ((1 - margin) * cd * np.sqrt(2 * dp[use] / rho))))
 
 
 def test_port_radius_is_the_smallest_under_the_characteristic_with_margin(design, result, motions):
@@ -500,28 +653,50 @@ def test_port_radius_is_the_smallest_under_the_characteristic_with_margin(design
     bores = [r["catalogue_bore_mm"] * 1e-3 for r in result.cylinders]
     demand = my_demand(design, motions, bores)
     ports = read_catalogue("ports.csv", design.sizing.port_catalogue)
+    assert design.sizing.port_model == "two-edge"
 
     def worst(q, dpv, r):
-        qv = cd * math.pi * r**2 * np.sqrt(2 * dpv / rho)
-        return float(np.max(q / ((1 - margin) * qv)))
+        use = q > 0
+        qv = cd * math.pi * r**2 * np.sqrt(2 * dpv[use] / rho)
+        return float(np.max(q[use] / ((1 - margin) * qv)))
 
     for i, j in enumerate(JOINTS):
-        q, dpv = demand[j]
-        assert dpv.min() > 0  # sized (catalogue) bores always leave pressure across the valve
-        r_opt = result.cylinders[i]["optimal_port_radius_mm"] * 1e-3
-        assert worst(q, dpv, r_opt) == pytest.approx(1.0, rel=1e-9)
-        assert worst(q, dpv, r_opt * (1 - 1e-6)) > 1.0  # a hair smaller: some sample exceeds
-        assert worst(q, dpv, r_opt * (1 + 1e-6)) < 1.0
-        assert result.cylinders[i]["peak_flow_m3_s"] == pytest.approx(q.max(), rel=1e-12)
+        row = result.cylinders[i]
+        for model, key in (("two-edge", "optimal_port_radius_two_edge_mm"),
+                           ("single-orifice", "optimal_port_radius_single_orifice_mm")):
+            q, dpv = demand[j][model]
+            assert dpv[q > 0].min() > 0  # sized (catalogue) bores always leave pressure across the valve
+            r_opt = row[key] * 1e-3
+            assert r_opt == pytest.approx(math.sqrt(my_port_area(q, dpv, cd, rho, margin) / math.pi), rel=1e-12)
+            assert worst(q, dpv, r_opt) == pytest.approx(1.0, rel=1e-9)
+            assert worst(q, dpv, r_opt * (1 - 1e-6)) > 1.0  # a hair smaller: some sample exceeds
+            assert worst(q, dpv, r_opt * (1 + 1e-6)) < 1.0
+        # the two edges in series always need more area than one orifice at the same flow
+        assert row["optimal_port_radius_two_edge_mm"] > row["optimal_port_radius_single_orifice_mm"]
+        r_opt = row["optimal_port_radius_mm"] * 1e-3
+        assert r_opt == row["optimal_port_radius_two_edge_mm"] * 1e-3 and row["port_model"] == "two-edge"
+        f, v = my_split(design, motions, i)
+        assert row["peak_flow_m3_s"] == pytest.approx(
+            np.abs(np.where(v >= 0, piston_area(bores[i]), annulus_area(bores[i], getattr(design.cylinders, j).rod_m)) * v).max(),
+            rel=1e-12)
         d_port = smallest_at_or_above(2 * r_opt, ports)
-        assert result.cylinders[i]["catalogue_port_diameter_mm"] == pytest.approx(d_port * 1e3, rel=1e-15)
-        assert result.cylinders[i]["catalogue_port_diameter_in"] == pytest.approx(d_port / 0.0254, rel=1e-12)
+        assert row["catalogue_port_diameter_mm"] == pytest.approx(d_port * 1e3, rel=1e-15)
+        assert row["catalogue_port_diameter_in"] == pytest.approx(d_port / 0.0254, rel=1e-12)
         # the plotted characteristic of the optimal port is Eq 6.33
         vc = result.valve_curves[j]
         np.testing.assert_allclose(vc["characteristic_optimal_m3_s"],
                                    cd * math.pi * r_opt**2 * np.sqrt(2 * vc["characteristic_drop_pa"] / rho), rtol=1e-13)
-    # the thesis's answer, 1/8 in, is what the catalogue gives for all three
-    assert [r["catalogue_port_diameter_in"] for r in result.cylinders] == pytest.approx([0.125] * 3)
+
+
+def test_single_orifice_port_model_is_eq_6_33_on_driving_samples(design, motions):
+    res = sz.size_design(load_design(overrides=["sizing.port_model=single-orifice"]))
+    cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
+    demand = my_demand(design, motions, [r["catalogue_bore_mm"] * 1e-3 for r in res.cylinders])
+    for i, j in enumerate(JOINTS):
+        q, dpv = demand[j]["single-orifice"]
+        assert res.cylinders[i]["port_model"] == "single-orifice"
+        assert res.cylinders[i]["optimal_port_radius_mm"] * 1e-3 == pytest.approx(
+            math.sqrt(my_port_area(q, dpv, cd, rho, margin) / math.pi), rel=1e-12)
 
 
 def test_valve_required_area_has_no_answer_without_pressure():
@@ -558,6 +733,7 @@ def test_euler_buckling_at_full_extension(design, result, envelope_forces):
     e = RAW["sizing"]["rod_elastic_modulus_gpa"] * 1e9
     sf = RAW["sizing"]["buckling_safety_factor"]
     flagged = {f["cylinder"] for f in result.flags if f["kind"] == "buckling"}
+    mine = set()
     for i, j in enumerate(JOINTS):
         c = RAW["cylinders"][j]
         length = 1e-3 * (c["bracket_head_mm"] + c["end_cap_head_mm"] + c["barrel_length_mm"] + c["end_cap_rod_mm"]
@@ -569,7 +745,9 @@ def test_euler_buckling_at_full_extension(design, result, envelope_forces):
         assert row["buckling_load_N"] == pytest.approx(p_cr, rel=1e-12)
         assert row["buckling_factor"] == pytest.approx(p_cr / push, rel=1e-12)
         assert (j in flagged) == (p_cr / push < sf)
-    assert flagged == {"arm", "bucket"}  # boom 6.8, arm 2.6, bucket 1.5 against 3.5
+        mine.add(j) if p_cr / push < sf else None
+    # (boom 1.7 and bucket 2.3 against 3.5: the compression includes braking loads and the digging push)
+    assert flagged == mine and mine
     # the flags follow the safety factor
     low = sz.size_design(load_design(overrides=["sizing.buckling_safety_factor=1.2"]))
     assert not any(f["kind"] == "buckling" for f in low.flags)
@@ -586,16 +764,26 @@ BIG = ([f"cylinders.{j}.bore_mm=101.6" for j in JOINTS] + [f"cylinders.{j}.rod_m
 
 def _check_rows_consistent(chk):
     for row in chk.limits:
-        assert set(row) >= {"name", "value", "limit", "unit", "margin", "passed", "message"}
+        assert set(row) >= {"id", "name", "value", "limit", "unit", "margin", "passed", "message"}
         if row["value"] is None:
             assert row["passed"] is False and row["margin"] is None
             continue
-        if "buckling" in row["name"]:
-            assert row["margin"] == pytest.approx((row["value"] - row["limit"]) / row["limit"], rel=1e-12)
-            assert row["passed"] == (row["value"] >= row["limit"])
-        else:
+        higher_is_worse = not row["id"].endswith("_rod_buckling")
+        if row["limit"] == 0.0:  # documented: +1 when the value is within a zero limit, -1 when not
+            assert row["margin"] == (1.0 if row["value"] <= 0.0 else -1.0)
+        elif higher_is_worse:
             assert row["margin"] == pytest.approx((row["limit"] - row["value"]) / row["limit"], rel=1e-12, abs=1e-15)
-            assert row["passed"] == (row["value"] <= row["limit"])
+        else:
+            assert row["margin"] == pytest.approx((row["value"] - row["limit"]) / row["limit"], rel=1e-12)
+        assert row["passed"] == ((row["value"] <= row["limit"]) if higher_is_worse else (row["value"] >= row["limit"]))
+        # a failing row names its remedy: a dotted design key, a positive value (or None) and a text
+        if not row["passed"]:
+            assert "remedy" in row, row["id"]
+            assert row["remedy"]["key"].count(".") >= 1 and row["remedy"]["text"]
+            assert row["remedy"]["value"] is None or row["remedy"]["value"] > 0
+        else:
+            assert "remedy" not in row
+    assert len({r["id"] for r in chk.limits}) == len(chk.limits)
     assert chk.passed == all(r["passed"] for r in chk.limits)
     assert chk.failed == [r for r in chk.limits if not r["passed"]]
     json.dumps(chk.to_dict(), allow_nan=False)
@@ -606,65 +794,91 @@ def test_check_design_passes_a_generous_design_with_values_i_recompute():
     chk = sz.check_design(design)
     _check_rows_consistent(chk)
     assert chk.passed and chk.failed == []
-    rows = {r["name"]: r for r in chk.limits}
+    rows = {r["id"]: r for r in chk.limits}
     # recompute the values the gate compares, with the design's own bores
     ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
-    ms = [sz.case_motion(design, c, load) for load, c in sz.sized_cases(design)]
+    ratio, relief = design.sizing.counterbalance_ratio, design.valves.max_pressure_pa
+    keys = sz.sized_cases(design)
+    ms = {k: sz.case_motion(design, k[1], k[0]) for k in keys}
     pump_power, total_flow = 0.0, 0.0
     for i, j in enumerate(JOINTS):
         cyl = getattr(design.cylinders, j)
         ap, aa = piston_area(cyl.bore_m), annulus_area(cyl.bore_m, cyl.rod_m)
-        f = np.concatenate([m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i] for m in ms])
-        assert rows[f"{j} cylinder pressure"]["value"] == pytest.approx(
-            np.abs(f / np.where(f >= 0, ap, aa)).max() * 1e-6, rel=1e-12)
+        f, v = my_split(design, ms, i)
+        driving, held, overrunning = my_classes(f, v, design.sizing.holding_speed_m_s)
+        dp = np.abs(f / np.where(f >= 0, ap, aa))
+        assert rows[f"{j}_cylinder_pressure"]["value"] == pytest.approx(dp[driving].max() * 1e-6, rel=1e-12)
+        assert rows[f"{j}_holding_pressure"]["value"] == pytest.approx(ratio * dp[held].max() * 1e-6, rel=1e-12)
+        assert rows[f"{j}_holding_pressure"]["limit"] == pytest.approx(relief * 1e-6, rel=1e-12)
         length = cyl.closed_length_m + cyl.stroke_m
         p_cr = math.pi**2 * design.sizing.rod_elastic_modulus_pa * math.pi * cyl.rod_m**4 / 64 / length**2
-        assert rows[f"{j} rod buckling factor"]["value"] == pytest.approx(p_cr / f.max(), rel=1e-12)
-    for m in ms:
+        assert rows[f"{j}_rod_buckling"]["value"] == pytest.approx(p_cr / f.max(), rel=1e-12)
+        # big bores meter every overrun without cavitating: no counterbalance valve needed
+        pa, pb = my_two_edge_pressures(f, v, ps, ap, aa)
+        assert np.all(np.where(v >= 0, pa, pb)[overrunning] >= VAPOUR)
+        assert rows[f"{j}_load_holding"]["value"] == 0.0 and rows[f"{j}_load_holding"]["passed"]
+    for m in ms.values():
         v = m.jacobian_m_per_rad * m.qd
         tot = sum(np.abs(np.where(v[:, i] >= 0, piston_area(c.bore_m), annulus_area(c.bore_m, c.rod_m)) * v[:, i])
                   for i, c in enumerate(design.cylinders))
         total_flow = max(total_flow, tot.max())
         pump_power = max(pump_power, (ps * tot / eta).max())
-    assert rows["pump flow"]["value"] == pytest.approx(total_flow * 6e4, rel=1e-12)
-    assert rows["engine power (hydraulic basis)"]["value"] == pytest.approx(pump_power * 1e-3, rel=1e-12)
-    assert rows["engine power (hydraulic basis)"]["limit"] == pytest.approx(1000 * 745.699872e-3, rel=1e-12)
-    # the port rows: smallest area that passes the demand with the margin (Eq 6.33), against the
+    assert rows["pump_flow"]["value"] == pytest.approx(total_flow * 6e4, rel=1e-12)
+    assert rows["engine_power"]["value"] == pytest.approx(pump_power * 1e-3, rel=1e-12)
+    assert rows["engine_power"]["limit"] == pytest.approx(1000 * 745.699872e-3, rel=1e-12)
+    assert rows["engine_flow"]["value"] == pytest.approx(total_flow * 6e4, rel=1e-12)
+    assert rows["engine_flow"]["limit"] == pytest.approx(eta * 1000 * 745.699872 / ps * 6e4, rel=1e-12)
+    # the port rows: smallest area that passes the two-edge demand with the margin, against the
     # design's port, recomputed from the design's own bores
     cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
-    demand = my_demand(design, {k: m for k, m in zip(sz.sized_cases(design), ms)},
-                       [c.bore_m for c in design.cylinders])
+    demand = my_demand(design, ms, [c.bore_m for c in design.cylinders])
     for j in JOINTS:
-        q, dpv = demand[j]
-        assert dpv.min() > 0
-        need = np.max(q / ((1 - margin) * cd * np.sqrt(2 * dpv / rho)))
-        port = rows[f"{j} valve port area"]
-        assert port["value"] == pytest.approx(need * 1e6, rel=1e-12)
+        q, dpv = demand[j]["two-edge"]
+        port = rows[f"{j}_valve_port"]
+        assert port["value"] == pytest.approx(my_port_area(q, dpv, cd, rho, margin) * 1e6, rel=1e-12)
         assert port["limit"] == pytest.approx(math.pi * design.valves.port_radius_m**2 * 1e6, rel=1e-12)
 
 
-def test_check_design_fails_on_engine_power_only():
+def test_check_design_fails_on_engine_power_and_the_engine_flow_only():
+    """On the hydraulic basis the engine-power and engine-flow limits are one inequality,
+    p_s Q / eta <= P  <=>  Q <= eta P / p_s: both fail together, with the same margin."""
     design = load_design(overrides=["engine.rated_power_hp=0.5", *BIG])
     chk = sz.check_design(design)
     _check_rows_consistent(chk)
     assert not chk.passed
-    assert [r["name"] for r in chk.failed] == ["engine power (hydraulic basis)"]
-    row = chk.failed[0]
-    assert "engine power" in row["name"] and row["margin"] < 0 and "exceeds" in row["message"]
+    assert [r["id"] for r in chk.failed] == ["engine_power", "engine_flow"]
+    row, flow = chk.failed
+    assert row["name"].startswith("engine power (hydraulic basis") and row["margin"] < 0 and "exceeds" in row["message"]
     assert row["limit"] == pytest.approx(0.5 * 745.699872e-3, rel=1e-12)
+    assert flow["margin"] == pytest.approx(row["margin"], rel=1e-12)
 
 
-def test_check_design_on_the_reference_design_flags_the_undersized_cylinders(design):
-    """The reference design keeps its 63.5 mm bores: arm and bucket need more than 14.5 MPa (no
-    pressure left across their valves: the port row has no value, never NaN)."""
+def test_check_design_on_the_reference_design(design, motions):
+    """The reference design keeps its 63.5 mm bores: every driving load is within 14.5 MPa now (the
+    soil acts only while the tip cuts); the engine (power and flow), the boom and bucket rods and the
+    arm's overrun fail. Each verdict against my own classification; a 2 in bucket fails its pressure
+    and has no pressure left across its valve (the port row has no value, never NaN)."""
     chk = sz.check_design(design)
     _check_rows_consistent(chk)
-    rows = {r["name"]: r for r in chk.limits}
-    for j in ("arm", "bucket"):
-        assert rows[f"{j} cylinder pressure"]["passed"] is False
-        assert rows[f"{j} valve port area"]["value"] is None
-        assert "no pressure is left" in rows[f"{j} valve port area"]["message"]
-    assert rows["boom cylinder pressure"]["passed"] is True
+    rows = {r["id"]: r for r in chk.limits}
+    ps = design.pump.supply_pressure_pa
+    for i, j in enumerate(JOINTS):
+        cyl = getattr(design.cylinders, j)
+        f, v = my_split(design, motions, i)
+        driving, _, overrunning = my_classes(f, v)
+        ap, aa = piston_area(cyl.bore_m), annulus_area(cyl.bore_m, cyl.rod_m)
+        assert rows[f"{j}_cylinder_pressure"]["passed"] == bool(np.abs(f / np.where(f >= 0, ap, aa))[driving].max() <= ps)
+        pa, pb = my_two_edge_pressures(f, v, ps, ap, aa)
+        cavitates = bool(np.any(np.where(v >= 0, pa, pb)[overrunning] < VAPOUR))
+        assert rows[f"{j}_load_holding"]["passed"] == (not cavitates)
+    assert [r["id"] for r in chk.failed] == ["engine_power", "engine_flow", "boom_rod_buckling", "arm_load_holding",
+                                             "bucket_rod_buckling"]
+    small = sz.check_design(load_design(overrides=["cylinders.bucket.bore_mm=50.8"]))
+    _check_rows_consistent(small)
+    rows = {r["id"]: r for r in small.limits}
+    assert rows["bucket_cylinder_pressure"]["passed"] is False
+    assert rows["bucket_valve_port"]["value"] is None
+    assert "no pressure is left" in rows["bucket_valve_port"]["message"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -690,7 +904,9 @@ def test_engine_too_small_for_any_cycle_time_is_a_verdict_not_an_error():
     """A design that runs but cannot meet its engine at any cycle is sized and flagged (check exits 1), not refused."""
     res = sz.size_design(load_design(overrides=["engine.rated_power_hp=0.0001"]))
     assert all(math.isinf(row["minimum_cycle_time_s"]) for row in res.power)
-    assert sum(f["kind"] == "engine-power" for f in res.flags) == 2
+    # one flag, for the basis the verdict gates on (the other basis is reported, not flagged)
+    flags = [f for f in res.flags if f["kind"] == "engine-power"]
+    assert len(flags) == 1 and "hydraulic" in flags[0]["message"] and "no cycle" in flags[0]["message"]
 
 
 def test_bad_rule_or_basis_is_a_design_error(design):
@@ -761,3 +977,183 @@ def test_to_dict_is_strict_json_for_a_rod_limited_cylinder():
     res = sz.size_design(load_design(overrides=["soil.critical_force_kn=0.001"]))
     assert any(f["kind"] == "rod-limited" and f["cylinder"] == "boom" for f in res.flags)
     json.dumps(res.to_dict(), allow_nan=False)
+
+
+# --------------------------------------------------------------------------------------------
+# issue 8: load classes, meter pressures, ties, stroke utilisation, engine-limited flow
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("load", sz.LOADS)
+def test_load_classes_follow_the_sign_of_force_times_velocity(design, motions, load):
+    """Each sample's class against sign(F v) computed here from F = tau / r and v = r qd: driving
+    F v > 0, overrunning F v < 0, holding |v| < holding speed (or F v = 0); and the meter-in /
+    meter-out pressures against my two-edge closed form (moving) or the load over its chamber (held)."""
+    bores = np.array([0.0635, 0.05715, 0.0762])
+    ps = design.pump.supply_pressure_pa
+    seen = set()
+    for case in sz.MOTION_CASES:
+        m = motions[(load, case)]
+        cols = sz.timeseries(design, m, bores)
+        for i, j in enumerate(JOINTS):
+            rod = getattr(design.cylinders, j).rod_m
+            ap, aa = piston_area(bores[i]), annulus_area(bores[i], rod)
+            f = m.torque_nm[:, i] / m.jacobian_m_per_rad[:, i]
+            v = m.jacobian_m_per_rad[:, i] * m.qd[:, i]
+            driving, held, overrunning = my_classes(f, v)
+            expected = np.where(driving, "driving", np.where(overrunning, "overrunning", "holding"))
+            np.testing.assert_array_equal(cols[f"{j}_load_class"], expected)
+            seen.update(expected.tolist())
+            assert cols[f"{j}_load_class"][0] == cols[f"{j}_load_class"][-1] == "holding"  # at rest at both ends
+            pa, pb = my_two_edge_pressures(f, v, ps, ap, aa)
+            hold = held & ~overrunning
+            p_in = np.where(hold, np.abs(f) / np.where(f >= 0, ap, aa), np.where(v >= 0, pa, pb))
+            p_out = np.where(hold, 0.0, np.where(v >= 0, pb, pa))
+            np.testing.assert_allclose(cols[f"{j}_meter_in_pressure_Pa"], p_in, rtol=1e-12, atol=1e-9 * ps)
+            np.testing.assert_allclose(cols[f"{j}_meter_out_pressure_Pa"], p_out, rtol=1e-12, atol=1e-9 * ps)
+            np.testing.assert_allclose(cols[f"{j}_meter_in_drop_Pa"], ps - p_in, rtol=1e-12, atol=1e-9 * ps)
+    assert seen == {"driving", "holding", "overrunning"}
+
+
+def test_holding_speed_is_a_design_key(design, motions):
+    """A holding speed above every piston speed classes every sample as holding."""
+    fast = load_design(overrides=["sizing.holding_speed_mm_s=100"])
+    m = motions[("digging", "EEE")]
+    assert np.abs(m.jacobian_m_per_rad * m.qd).max() < 0.1
+    cols = sz.timeseries(fast, m)
+    for j in JOINTS:
+        assert set(cols[f"{j}_load_class"]) == {"holding"}
+
+
+def test_argmax_first_treats_peaks_within_1e_9_as_a_tie():
+    assert sz.TIE_RTOL == 1e-9
+    assert sz.argmax_first([1.0, 1.0 + 5e-10, 0.5]) == 0      # within 1e-9: the first wins
+    assert sz.argmax_first([1.0, 1.0 + 2e-9, 0.5]) == 1       # beyond: the larger wins
+    assert sz.argmax_first([0.5, 3.0, 3.0 * (1 - 9e-10), 3.0]) == 1
+    assert sz.argmax_first([0.5, 3.0 * (1 - 9e-10), 3.0]) == 1  # the earlier, slightly smaller peak is a tie
+    assert sz.argmax_first([-2.0, -1.0, -1.0 + 5e-10]) == 1   # negative peaks: relative to |top|
+    assert sz.argmax_first([7.0]) == 0
+
+
+def test_sweep_critical_case_breaks_mirror_ties_by_table_6_4_order(motions):
+    """Mechanical basis, Eq 6.22 (absolute): in free space the time-reversed pairs have equal peaks
+    up to rounding (|tau qd| is even in qd); the critical case is the first of the tied ones in
+    Table 6.4 order, from peaks computed here."""
+    d = load_design(overrides=["sizing.power_basis=mechanical", "sizing.mechanical_power_convention=absolute"])
+    rows = sz.sweep(d)
+    for load in sz.LOADS:
+        peaks = [float(np.abs(motions[(load, c)].torque_nm * motions[(load, c)].qd).sum(axis=1).max())
+                 for c in sz.MOTION_CASES]
+        top = max(peaks)
+        tied = [c for c, p in zip(sz.MOTION_CASES, peaks) if p >= top * (1 - 1e-9)]
+        crit = [r["case"] for r in rows if r["load"] == load and r["critical"]]
+        assert crit == [tied[0]]
+        if load == "free":
+            assert len(tied) == 2 and tied == ["ERE", "RER"]  # the mirror pair: a real tie
+
+
+def test_stroke_utilisation_from_the_pin_geometry(design, result):
+    """|L(range max) - L(range min)| / stroke with my own cylinder lengths; the bucket (about 65 %
+    under the 40 deg floor) is flagged below 90 %, the others are not."""
+    r = joint_ranges(design)
+    lo, hi = my_lengths(design, r[:, 0]), my_lengths(design, r[:, 1])
+    lib_lo = cylinder_lengths(design, r[:, 0][None, :])[0, 2]
+    side = int(np.argmin(np.abs(lo[2][0] - lib_lo)))  # the assembly mode the library follows (checked above)
+    usable = [abs(hi[0][0] - lo[0][0]), abs(hi[1][0] - lo[1][0]), abs(hi[2][0, side] - lo[2][0, side])]
+    flagged = {f["cylinder"] for f in result.flags if f["kind"] == "stroke-utilisation"}
+    for i, j in enumerate(JOINTS):
+        stroke = RAW["cylinders"][j]["stroke_mm"] * 1e-3
+        u = usable[i] / stroke
+        assert u <= 1 + 1e-9
+        assert sz.stroke_utilisation(design)[i] == pytest.approx(u, rel=1e-12)
+        assert result.cylinders[i]["stroke_utilisation"] == pytest.approx(u, rel=1e-12)
+        assert result.cylinders[i]["usable_stroke_mm"] == pytest.approx(usable[i] * 1e3, rel=1e-12)
+        assert (j in flagged) == (u < 0.9)
+    assert flagged == {"bucket"}
+
+
+def test_engine_limited_flow_is_the_hydraulic_engine_power_inequality(design, result):
+    """Q_engine = eta P / p_s; p_s Q / eta <= P <=> Q <= Q_engine, so the engine-flow margin equals
+    the hydraulic engine-power margin (both with the sized bores at the cycle time), and both flag."""
+    ps, eta, rated = design.pump.supply_pressure_pa, design.pump.efficiency, design.engine.rated_power_w
+    q_engine = eta * rated / ps
+    assert q_engine * 6e4 == pytest.approx(17.05, abs=0.01)  # 6.5 hp at 14.5 MPa, eta 0.85
+    pump = result.pump
+    assert pump["engine_limited_flow_m3_s"] == pytest.approx(q_engine, rel=1e-15)
+    assert pump["engine_flow_margin"] == pytest.approx(1 - pump["peak_flow_m3_s"] / q_engine, rel=1e-12)
+    assert pump["engine_flow_margin"] == pytest.approx(result.power_by_basis["hydraulic"]["margin"], rel=1e-12)
+    kinds = {f["kind"] for f in result.flags}
+    assert (pump["engine_flow_margin"] < 0) and {"engine-flow", "engine-power"} <= kinds
+
+
+def test_overrunning_loads_get_a_counterbalance_setting_not_a_bigger_bore(design, result, motions):
+    """Per cylinder, with the sized bores: the peak overrunning force, the load-induced pressure
+    |F| / A_out (annulus extending, piston retracting), the counterbalance setting ratio x its peak,
+    and whether the plain valve's meter-in side cavitates (my two-edge closed form below the vapour
+    pressure); a load-holding flag names the setting."""
+    ratio = RAW["sizing"]["counterbalance_ratio"]
+    ps = design.pump.supply_pressure_pa
+    flags = {f["cylinder"]: f["message"] for f in result.flags if f["kind"] == "load-holding"}
+    for i, j in enumerate(JOINTS):
+        row = result.cylinders[i]
+        rod = getattr(design.cylinders, j).rod_m
+        d = row["catalogue_bore_mm"] * 1e-3
+        ap, aa = piston_area(d), annulus_area(d, rod)
+        f, v = my_split(design, motions, i)
+        _, _, over = my_classes(f, v)
+        assert over.any()
+        p_load = np.abs(f[over]) / np.where(v[over] >= 0, aa, ap)
+        pa, pb = my_two_edge_pressures(f[over], v[over], ps, ap, aa)
+        p_in = np.where(v[over] >= 0, pa, pb)
+        assert row["peak_overrunning_force_N"] == pytest.approx(np.abs(f[over]).max(), rel=1e-12)
+        assert row["peak_load_induced_pressure_Pa"] == pytest.approx(p_load.max(), rel=1e-12)
+        assert row["counterbalance_setting_MPa"] == pytest.approx(ratio * p_load.max() / 1e6, rel=1e-12)
+        assert row["min_meter_in_pressure_overrunning_Pa"] == pytest.approx(p_in.min(), rel=1e-9, abs=1e-6 * ps)
+        assert row["overrun_cavitates"] == bool(np.any(p_in < VAPOUR))
+        assert row["overrunning_fraction"] == pytest.approx(np.mean(over), rel=1e-12)
+        assert f"{row['counterbalance_setting_MPa']:.1f} MPa" in flags[j]
+        assert ("cavitates" in flags[j]) == row["overrun_cavitates"]
+    assert result.cylinders[1]["overrun_cavitates"]  # the arm's 44 kN overrun: beyond what the valve meters
+
+
+def test_critical_case_of_each_bore_is_the_one_that_sets_it(design, result, motions, loads):
+    """The case named for each bore is the first in envelope order whose governing peak pressure
+    ratio at the optimum (driving over p_s, held over relief / ratio) is the largest, within 1e-9."""
+    ps = design.pump.supply_pressure_pa
+    keys = sz.sized_cases(design)
+    for i, j in enumerate(JOINTS):
+        rod = getattr(design.cylinders, j).rod_m
+        d = result.cylinders[i]["optimal_bore_mm"] * 1e-3
+        ratios = []
+        for k in keys:
+            f, v = my_split(design, motions, i, [k])
+            driving, held, _ = my_classes(f, v)
+            ratios.append(_peak_ratio(push_pull(np.where(driving, f, 0.0)) + push_pull(np.where(held, f, 0.0)),
+                                      d, rod, ps, "working"))
+        top = max(ratios)
+        assert top == pytest.approx(1.0, rel=1e-6)
+        load, case = next(k for k, r in zip(keys, ratios) if r >= top * (1 - 1e-9))
+        assert (result.cylinders[i]["critical_load"], result.cylinders[i]["critical_case"]) == (load, case)
+
+
+# LIBRARY BUG (found by this test): size_design's "undersized" flag ("needs more than the supply
+# pressure") fires on any non-overrunning sample with a negative valve drop, HOLDING samples
+# included, although the sizing deliberately lets held loads reach relief / ratio (trapped oil, not
+# the pump, carries them) and check_design's <j>_cylinder_pressure judges driving samples only. With
+# a holding speed of 30 mm/s the bucket is sized by its held loads and then flagged undersized.
+# Proposed fix in sizing.size_design: neg = (valve_drop < 0) & (load_class == "driving").
+# This test fails until then.
+def test_undersized_flag_judges_driving_loads_only():
+    d = load_design(overrides=["sizing.holding_speed_mm_s=30"])
+    res = sz.size_design(d)
+    ms = {k: sz.case_motion(d, k[1], k[0]) for k in sz.sized_cases(d)}
+    ps = d.pump.supply_pressure_pa
+    mine = set()
+    for i, j in enumerate(JOINTS):
+        rod = getattr(d.cylinders, j).rod_m
+        bore = res.cylinders[i]["catalogue_bore_mm"] * 1e-3
+        f, v = my_split(d, ms, i)
+        driving, _, _ = my_classes(f, v, 30e-3)
+        dp = np.abs(f / np.where(f >= 0, piston_area(bore), annulus_area(bore, rod)))
+        if np.any(dp[driving] > ps):
+            mine.add(j)
+    assert res.cylinders[2]["sized_by"] == "holding"
+    assert {f["cylinder"] for f in res.flags if f["kind"] == "undersized"} == mine

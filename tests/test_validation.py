@@ -62,7 +62,9 @@ def test_design_imports_no_module_of_the_package_above_it():
 
 def test_kinematics_imports_design_only_and_validation_sits_above():
     assert {name for name, _ in _package_imports("kinematics")} == {"design"}
-    assert {name for name, _ in _package_imports("soil")} <= {"design"}
+    # the soil law needs the tip's velocity (dynamics.tip_jacobian, r13-r18): a physics module below validation
+    assert {name for name, _ in _package_imports("soil")} <= {"design", "dynamics"}
+    assert {name for name, _ in _package_imports("dynamics")} <= {"design"}
     assert {name for name, _ in _package_imports("validation")} == {"design", "kinematics", "soil"}
 
 
