@@ -242,8 +242,9 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
                 "the plain valve meters its overrun" if need_mpa == 0.0 else
                 f"overrun of {hold['peak_overrunning_force_N']/1e3:.3g} kN, {hold['peak_load_induced_pressure_Pa']/1e6:.3g} MPa "
                 "load-induced: a counterbalance (load-holding) valve, not a bigger bore")
-        row = limit_row(f"{j}_load_holding", f"{j} counterbalance setting needed", need_mpa * 1e6,
-                        cyl.counterbalance_setting_pa, "MPa", scale=1e-6, note=note)
+        row = limit_row(f"{j}_load_holding", f"{j} counterbalance setting needed (fitted: "
+                        f"{'none' if cyl.counterbalance_setting_pa == 0 else f'{cyl.counterbalance_setting_pa/1e6:.4g} MPa'})",
+                        need_mpa * 1e6, cyl.counterbalance_setting_pa, "MPa", scale=1e-6, note=note)
         _attach(row, [(rm.remedy(f"cylinders.{j}.counterbalance_setting_mpa", need_mpa,
                                  f"cylinders.{j}.counterbalance_setting_mpa = {rm.round_up(need_mpa):g}"), 0.0)])
         limits.append(row)

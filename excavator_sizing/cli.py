@@ -590,7 +590,8 @@ def check(design_path, basis, fmt, sets, quiet):
     limits = _rows(result.limits)
     used_basis = basis or design.sizing.power_basis
     if fmt == "json":
-        click.echo(json.dumps({"design": design.name, "source": design.source, "basis": used_basis,
+        click.echo(json.dumps({"design": design.name, "source": design.source, "bores": "design", "basis": used_basis,
+                               "mechanical_power_convention": design.sizing.mechanical_power_convention,
                                "passed": bool(result.passed), "verdict": "pass" if result.passed else "fail",
                                "limits": limits}, indent=2, allow_nan=False))
     else:

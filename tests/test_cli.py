@@ -28,7 +28,8 @@ COMMANDS = ("init", "report", "check", "sweep", "size", "soil", "trajectory", "s
 #: A variant of the bundled design that meets every limit (bigger arm and bucket cylinders, bigger engine).
 PASSING = ("--set", "engine.rated_power_hp=40", "--set", "cylinders.arm.bore_mm=76.2",
            "--set", "cylinders.bucket.bore_mm=82.55", "--set", "cylinders.arm.rod_mm=38.1",
-           "--set", "cylinders.bucket.rod_mm=44.45")
+           "--set", "cylinders.bucket.rod_mm=44.45", "--set", "cylinders.boom.rod_mm=38.1",
+           "--set", "cylinders.arm.counterbalance_setting_mpa=17")
 ANSI = re.compile(r"\x1b\[")
 
 
@@ -191,16 +192,45 @@ def test_check_imports_neither_matplotlib_nor_pandas():
 # ----------------------------------------------------------------------------- init
 
 
+def _as_written_by_init(reference_text: str, name: str) -> str:
+    """What init must write: the reference with design.name = the file's stem and thesis_reference commented out."""
+    out = []
+    for line in reference_text.splitlines(keepends=True):
+        if line.startswith("name = ") and not out_has_design_name(out):
+            line = f'name = "{name}"' + line[line.index('"jkuat-backhoe"') + len('"jkuat-backhoe"'):]
+        elif line.startswith("thesis_reference = true"):
+            line = "# thesis_reference = true   # only for the thesis's own machine: reports then compare with the thesis\n"
+        out.append(line)
+    return "".join(out)
+
+
+def out_has_design_name(lines) -> bool:
+    return any(ln.startswith("name = ") for ln in lines)
+
+
 def test_init_writes_the_reference_and_refuses_to_overwrite(tmp_path):
     target = tmp_path / "my-backhoe.toml"
     r = run("init", str(target))
-    assert r.exit_code == 0 and target.read_text() == REFERENCE_DESIGN.read_text()
+    expected = _as_written_by_init(REFERENCE_DESIGN.read_text(), "my-backhoe")
+    assert r.exit_code == 0 and target.read_text() == expected
     target.write_text("# my edits\n")
     line = one_line_error(run("init", str(target)), "--force")
     assert "exists" in line
     assert target.read_text() == "# my edits\n"
     r = run("init", str(target), "--force")
-    assert r.exit_code == 0 and target.read_text() == REFERENCE_DESIGN.read_text()
+    assert r.exit_code == 0 and target.read_text() == expected
+
+
+def test_init_names_the_design_after_its_file_so_the_reference_report_is_safe(tmp_path):
+    """A new design is named after its file (a safe folder name) and does not claim to be the thesis's machine:
+    its report goes to reports/<stem>/ and carries no thesis comparison."""
+    target = tmp_path / "Mini Digger v2.toml"
+    assert run("init", str(target)).exit_code == 0
+    d = es.load_design(target)
+    assert d.name == "Mini-Digger-v2" and d.thesis_reference is False
+    assert es.load_design().thesis_reference is True and es.load_design().name == "jkuat-backhoe"
+    assert es.thesis_comparison(d, es.size_design(d)) == []
+    assert es.thesis_comparison(es.load_design(), es.size_design(es.load_design()))
 
 
 def test_init_default_path_and_overrides(tmp_path, monkeypatch):
