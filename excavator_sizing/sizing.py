@@ -753,7 +753,7 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
         keys = list(per_key)
         k_crit = keys[argmax_first([max(peak_pressure_pa(per_key[k][1], d_need, cyl.rod_m, rule) / ps,
                                         peak_pressure_pa(per_key[k][2], d_need, cyl.rod_m, rule) / p_held) for k in keys])]
-        sized_by = "driving" if math.isnan(d_hold) or (not math.isnan(d_drive) and d_drive >= d_hold) else "holding"
+        sized_by = "driving" if math.isnan(d_hold) or (not math.isnan(d_drive) and d_drive >= d_hold) else "held"
         push_all = float(np.max(np.maximum(f_all, 0.0)))  # any compression loads the rod, braking included
         p_cr = euler_buckling_load_n(cyl.rod_m, cyl.extended_length_m, design.sizing.rod_elastic_modulus_pa)
         buckling = p_cr / push_all if push_all > 0 else float("inf")

@@ -34,8 +34,8 @@ def _bore_reason(design: Design, c: dict) -> str:
     """Why this cylinder's bore differs from the thesis's: which load set it, and what the tool does differently."""
     lo_hi = np.degrees(np.asarray(design.ranges_rad))[JOINTS.index(c["cylinder"])]
     parts = [f"set by the {c['critical_load']} {c['critical_case']} case's {c['sized_by']} load"]
-    if c["sized_by"] == "holding":
-        parts.append("a held (overrunning or static) load at the port relief over the counterbalance ratio")
+    if c["sized_by"] == "held":
+        parts.append("a held load (overrunning, or at rest) at the valve rating valves.max_pressure_mpa over the counterbalance ratio")
     parts.append(f"joint range {lo_hi[0]:.1f} to {lo_hi[1]:.1f} deg from the stroke and the "
                  f"{math.degrees(design.joints.min_transmission_angle_rad):g} deg transmission-angle floor (the thesis's "
                  "ranges are in lost figures)")

@@ -83,8 +83,12 @@ def test_timeseries_have_the_contract_columns_and_finite_values(generated, desig
             df = pd.read_csv(path)  # no options: plain CSV
             assert list(df.columns[: len(report.TIMESERIES_COLUMNS)]) == list(report.TIMESERIES_COLUMNS), path.name
             assert len(df) == design.duty.samples
-            assert all(pd.api.types.is_numeric_dtype(df[c]) for c in df.columns), f"{path.name}: non-numeric column"
-            assert np.isfinite(df.to_numpy(dtype=float)).all(), f"{path.name}: non-finite values"
+            labels = [c for c in df.columns if c.endswith("_load_class")]  # driving / holding / overrunning
+            assert labels == [f"{j}_load_class" for j in ("boom", "arm", "bucket")], path.name
+            assert all(set(df[c]) <= {"driving", "holding", "overrunning"} for c in labels), path.name
+            numeric = df.drop(columns=labels)
+            assert all(pd.api.types.is_numeric_dtype(numeric[c]) for c in numeric.columns), f"{path.name}: non-numeric column"
+            assert np.isfinite(numeric.to_numpy(dtype=float)).all(), f"{path.name}: non-finite values"
             t = df["time_s"].to_numpy()
             assert t[0] == 0.0 and np.all(np.diff(t) > 0)
 

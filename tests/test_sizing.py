@@ -536,7 +536,7 @@ def test_optimal_bore_puts_the_governing_peak_pressure_on_its_limit(design, resu
             d_drive, d_hold = my_bore(push, pull, rod, ps, rule), my_bore(push_h, pull_h, rod, P_HELD, rule)
             assert result.cylinders[i]["optimal_bore_driving_mm"] * 1e-3 == pytest.approx(d_drive, rel=1e-12, nan_ok=True)
             assert result.cylinders[i]["optimal_bore_holding_mm"] * 1e-3 == pytest.approx(d_hold, rel=1e-12, nan_ok=True)
-            assert result.cylinders[i]["sized_by"] == ("holding" if d_hold > d_drive else "driving")
+            assert result.cylinders[i]["sized_by"] == ("held" if d_hold > d_drive else "driving")
         else:
             # the annulus rule never needs a smaller bore than the full-area rule
             assert result.cylinders[i]["optimal_bore_mm"] >= result.cylinders[i]["optimal_bore_full_area_mm"] * (1 - 1e-12)
@@ -1155,5 +1155,5 @@ def test_undersized_flag_judges_driving_loads_only():
         dp = np.abs(f / np.where(f >= 0, piston_area(bore), annulus_area(bore, rod)))
         if np.any(dp[driving] > ps):
             mine.add(j)
-    assert res.cylinders[2]["sized_by"] == "holding"
+    assert res.cylinders[2]["sized_by"] == "held"
     assert {f["cylinder"] for f in res.flags if f["kind"] == "undersized"} == mine

@@ -106,6 +106,9 @@ def columns_to_csv(data: dict, columns=None) -> str:
         if raw.dtype.kind in "biu":  # flags and counts stay whole numbers
             arrays.append([str(int(v)) for v in raw.tolist()])
             continue
+        if raw.dtype.kind in "USO":  # labels (a load class)
+            arrays.append(["" if v is None else str(v) for v in raw.tolist()])
+            continue
         a = raw.astype(float)
         if np.all(np.isfinite(a)):
             arrays.append(list(map(repr, a.tolist())))
