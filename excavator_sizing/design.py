@@ -90,6 +90,8 @@ class Cylinder:
     rod_dead_volume_m3: float
     barrel_pin: Pin
     rod_pin: Pin
+    #: cylinders working in parallel on this function (``cylinders.<j>.count``; read by ``specs``)
+    count: int = 1
 
     @property
     def closed_length_m(self) -> float:
@@ -207,6 +209,35 @@ class Sizing:
     power_basis: str
 
 
+# ---- spec-sheet keys (issue 9): [machine], [relief], [pins], cylinders.<j>.count
+
+
+@dataclass(frozen=True)
+class Machine:
+    """The carrier: boom foot height above level ground; optional mass and centre of gravity for tipping."""
+
+    boom_foot_height_m: float
+    mass_kg: float | None = None         # carrier without boom, arm and bucket
+    cog_x_m: float | None = None         # its centre of gravity, horizontal from A (base frame x)
+    tipping_line_x_m: float | None = None  # the tipping line (wheels or stabilisers on the bucket side), from A
+
+
+@dataclass(frozen=True)
+class Relief:
+    """Relief settings: working (main relief) and holding (port relief) pressure [Pa]."""
+
+    working_pressure_pa: float
+    holding_pressure_pa: float
+
+
+@dataclass(frozen=True)
+class Pins:
+    """Pin sizing rule: allowable shear stress [Pa] and shear planes per pin."""
+
+    allowable_shear_stress_pa: float
+    shear_planes: int
+
+
 @dataclass(frozen=True)
 class Design:
     """A whole machine, in SI units."""
@@ -231,6 +262,9 @@ class Design:
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
     #: joint ranges [rad], (3, 2) as nested tuples, computed once at load time (kinematics.joint_ranges)
     ranges_rad: tuple = field(default=(), repr=False, compare=False)
+    machine: Machine | None = None
+    relief: Relief | None = None
+    pins: Pins | None = None
 
 
 # ----------------------------------------------------------------------------- schema
@@ -283,6 +317,7 @@ CYLINDER = {
     "rod_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3"),
     "barrel_pin": F(kind="pin"),
     "rod_pin": F(kind="pin"),
+    "count": F(kind="int", ge=1, le=4, default=1, hint="a whole number of cylinders in parallel, 1 to 4"),
 }
 JOINT_RANGE = {
     "nominal_deg": F(scale=DEG, ge=-360.0, le=360.0,
@@ -362,6 +397,23 @@ SCHEMA: dict[str, Any] = {
         "rod_elastic_modulus_gpa": F(scale=1e9, gt=0.0, default=210.0, hint="a modulus in GPa"),
         "power_basis": F(kind="str", choices=("hydraulic", "mechanical"), default="hydraulic"),
     },
+    # ---- spec-sheet keys (issue 9, excavator-size specs)
+    "machine": ("optional", {
+        "boom_foot_height_mm": F(scale=MM, gt=0.0, le=10000.0, hint="the boom foot pin's height above ground in mm, e.g. 1100"),
+        "mass_kg": F(gt=0.0, le=100000.0, default=None, hint="the carrier's mass in kg without boom, arm and bucket"),
+        "cog_x_mm": F(scale=MM, ge=-20000.0, le=20000.0, default=None,
+                      hint="the carrier's centre of gravity in mm, horizontal from the boom foot pin (base x)"),
+        "tipping_line_x_mm": F(scale=MM, ge=-20000.0, le=20000.0, default=None,
+                               hint="the tipping line in mm, horizontal from the boom foot pin (base x)"),
+    }),
+    "relief": ("optional", {
+        "working_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, default=None, hint="a pressure in MPa, e.g. 14.5"),
+        "holding_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, default=None, hint="a pressure in MPa, e.g. 17"),
+    }),
+    "pins": ("optional", {
+        "allowable_shear_stress_mpa": F(scale=1e6, gt=0.0, le=2000.0, hint="a stress in MPa, e.g. 100"),
+        "shear_planes": F(kind="int", ge=1, le=2, default=2, hint="1 (single shear) or 2 (double shear, a clevis)"),
+    }),
 }
 BODIES = ("base", "boom", "arm", "bucket", "linkage")
 NAME_RE = re.compile(r"[A-Za-z0-9._-]{1,100}")
@@ -561,7 +613,7 @@ def _build(raw: dict, source: str, digest: str) -> Design:
             bracket_head_m=c["bracket_head_mm"], bracket_rod_m=c["bracket_rod_mm"],
             piston_rod_mass_kg=c["piston_rod_mass_kg"], radial_clearance_m=c["radial_clearance_um"],
             head_dead_volume_m3=c["head_dead_volume_cm3"], rod_dead_volume_m3=c["rod_dead_volume_cm3"],
-            barrel_pin=c["barrel_pin"], rod_pin=c["rod_pin"]))
+            barrel_pin=c["barrel_pin"], rod_pin=c["rod_pin"], count=c["count"]))
     linkage = None
     if p["linkage"] is not None:
         lk = p["linkage"]
@@ -622,8 +674,45 @@ def _build(raw: dict, source: str, digest: str) -> Design:
                       buckling_safety_factor=si["buckling_safety_factor"],
                       rod_elastic_modulus_pa=si["rod_elastic_modulus_gpa"], power_basis=si["power_basis"]),
         source=source, sha256=digest, raw=raw,
+        **_spec_keys(p),
     )
     return design
+
+
+def _spec_keys(p: dict) -> dict:
+    """[machine], [relief] and [pins] (issue 9): cross-checks and defaults."""
+    out: dict = {}
+    m = p["machine"]
+    if m is not None:
+        tip = {k: m[k] for k in ("mass_kg", "cog_x_mm", "tipping_line_x_mm")}
+        given = [k for k, v in tip.items() if v is not None]
+        if given and len(given) < 3:
+            missing = next(k for k, v in tip.items() if v is None)
+            raise DesignError(f"machine.{missing}", "tipping needs machine.mass_kg, machine.cog_x_mm and "
+                              "machine.tipping_line_x_mm together; give all three or none (hydraulic limit only)")
+        if given and tip["tipping_line_x_mm"] <= tip["cog_x_mm"]:
+            raise DesignError("machine.tipping_line_x_mm",
+                              f"the tipping line ({tip['tipping_line_x_mm']*1e3:g} mm) must lie on the bucket side of the "
+                              f"carrier's centre of gravity ({tip['cog_x_mm']*1e3:g} mm), or the carrier tips unloaded")
+        out["machine"] = Machine(boom_foot_height_m=m["boom_foot_height_mm"], mass_kg=tip["mass_kg"],
+                                 cog_x_m=tip["cog_x_mm"], tipping_line_x_m=tip["tipping_line_x_mm"])
+    r = p["relief"] or {"working_pressure_mpa": None, "holding_pressure_mpa": None}
+    working = r["working_pressure_mpa"] if r["working_pressure_mpa"] is not None else p["pump"]["supply_pressure_mpa"]
+    holding = r["holding_pressure_mpa"] if r["holding_pressure_mpa"] is not None else working
+    if working > p["pump"]["max_pressure_mpa"]:
+        raise DesignError("relief.working_pressure_mpa", f"{working/1e6:g} MPa exceeds pump.max_pressure_mpa = "
+                          f"{p['pump']['max_pressure_mpa']/1e6:g} MPa; lower the relief setting or raise the pump rating")
+    if holding < working:
+        raise DesignError("relief.holding_pressure_mpa", f"{holding/1e6:g} MPa is below the working pressure "
+                          f"{working/1e6:g} MPa; a port relief is set at or above the main relief")
+    if holding > p["valves"]["max_pressure_mpa"]:
+        raise DesignError("relief.holding_pressure_mpa", f"{holding/1e6:g} MPa exceeds valves.max_pressure_mpa = "
+                          f"{p['valves']['max_pressure_mpa']/1e6:g} MPa; lower it or use valves rated higher")
+    out["relief"] = Relief(working_pressure_pa=working, holding_pressure_pa=holding)
+    if p["pins"] is not None:
+        out["pins"] = Pins(allowable_shear_stress_pa=p["pins"]["allowable_shear_stress_mpa"],
+                           shear_planes=p["pins"]["shear_planes"])
+    return out
 
 
 def parse_design(path: str | Path | None = None, overrides=None) -> Design:
