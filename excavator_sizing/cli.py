@@ -723,6 +723,115 @@ def soil(design_path, curve, fmt, sets, quiet):
     _emit(rows, fmt, f"Soil model of {design.name}", json_obj={"design": design.name, "model": s.model, **sf})
 
 
+# ----------------------------------------------------------------------------- specs
+
+
+def _parse_pose(design, text):
+    """--pose: 'nominal', 'square' or three angles in degrees 'BOOM,ARM,BUCKET'."""
+    import numpy as np
+
+    from . import specs as sp
+    from .kinematics import joint_ranges
+
+    if text is None:
+        return None, None
+    word = text.strip().lower()
+    if word == "nominal":
+        return np.array(design.joints.nominal_rad), "nominal"
+    if word == "square":
+        return sp.square_pose_rad(design)[0], "square (each cylinder at 90 deg to its lever)"
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        deg = [float(p) for p in parts]
+    except ValueError:
+        deg = []
+    if len(deg) != 3 or not all(math.isfinite(v) for v in deg):
+        raise InputError("--pose", f"expected 'nominal', 'square' or three angles in degrees BOOM,ARM,BUCKET, got {text!r}")
+    q = np.radians(deg)
+    r = joint_ranges(design)
+    for i, j in enumerate(JOINTS):
+        lo, hi = np.degrees(r[i])
+        if not lo - 1e-9 <= deg[i] <= hi + 1e-9:
+            raise InputError("--pose", f"the {j} angle {deg[i]:g} deg lies outside its joint range "
+                             f"{lo:.2f} to {hi:.2f} deg; give an angle inside it")
+    return q, f"{deg[0]:g}, {deg[1]:g}, {deg[2]:g} deg"
+
+
+def _spec_rows(sheet) -> list[dict]:
+    rows = [
+        {"quantity": "working pressure", "value": sheet["working_pressure_Pa"], "unit": "Pa", "key": "working_pressure_Pa"},
+        {"quantity": "holding pressure", "value": sheet["holding_pressure_Pa"], "unit": "Pa", "key": "holding_pressure_Pa"},
+        {"quantity": "bucket digging force (ISO 6015)", "value": sheet["bucket_digging_force_N"], "unit": "N",
+         "key": "bucket_digging_force_N"},
+        {"quantity": "  limited by", "value": sheet["bucket_digging"]["limiting_cylinder"], "unit": "",
+         "key": "bucket_digging.limiting_cylinder"},
+        {"quantity": "arm digging force (ISO 6015)", "value": sheet["arm_digging_force_N"], "unit": "N",
+         "key": "arm_digging_force_N"},
+        {"quantity": "  limited by", "value": sheet["arm_digging"]["limiting_cylinder"], "unit": "",
+         "key": "arm_digging.limiting_cylinder"},
+    ]
+    for key, text in (("boom_foot_height_m", "boom foot pin height"), ("max_reach_m", "maximum reach (ISO 7135)"),
+                      ("max_reach_at_ground_m", "maximum reach at ground level"),
+                      ("max_digging_depth_m", "maximum digging depth"), ("max_cutting_height_m", "maximum cutting height"),
+                      ("max_dump_height_m", "maximum dump height")):
+        rows.append({"quantity": text, "value": sheet[key], "unit": "m", "key": key})
+    return rows
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size specs
+  excavator-size specs --pose square              # ISO 6015 test pose: every cylinder at 90 deg to its lever
+  excavator-size specs --pose 10,-90,60 --format json
+  excavator-size specs --set relief.working_pressure_mpa=16 --format csv
+""")
+@_design_option
+@click.option("--pose", "pose", metavar="POSE", default=None,
+              help="Also evaluate the ISO 6015 digging forces at one pose: 'nominal', 'square' (each cylinder "
+                   "at 90 deg to its lever) or BOOM,ARM,BUCKET joint angles in degrees.")
+@click.option("--format", "-f", "fmt", type=click.Choice(("text", "table", "csv", "json")), default="text",
+              show_default=True, help="text (= table): rich tables; csv: the summary figures; json: everything.")
+@_common_options
+def specs(design_path, pose, fmt, sets, quiet):
+    """Spec-sheet figures: ISO 6015 digging forces, ISO 7135 working range, ISO 10567 lift capacity, pin loads."""
+    from . import specs as sp
+
+    design = _load(design_path, sets)
+    sp.boom_foot_height_m(design)
+    q, pose_name = _parse_pose(design, pose)
+    sheet = sp.spec_sheet(design, q, pose_name)
+    if fmt == "json":
+        click.echo(json.dumps(_plain(sheet), indent=2, allow_nan=False))
+        return
+    rows = _spec_rows(sheet)
+    if fmt == "csv":
+        _write_csv(rows, ("key", "quantity", "value", "unit"))
+        return
+    shown = {"Pa": ("MPa", 1e-6), "N": ("kN", 1e-3)}
+    _print_table([{"quantity": r["quantity"], "unit": shown.get(r["unit"], (r["unit"], 1.0))[0],
+                   "value": r["value"] * shown[r["unit"]][1] if r["unit"] in shown and r["value"] is not None else r["value"]}
+                  for r in rows], f"Spec sheet of {design.name} (design bores)",
+                 columns=("quantity", "value", "unit"), note=f"Conventions: {sheet['convention']}.")
+    dig = []
+    for label, d in [("bucket, max over its range", sheet["bucket_digging"]), ("arm, max over its range", sheet["arm_digging"])] + (
+            [(f"bucket at pose {sheet['pose']['name']}", sheet["pose"]["bucket"]),
+             (f"arm at pose {sheet['pose']['name']}", sheet["pose"]["arm"])] if sheet["pose"] else []):
+        dig.append({"ISO 6015 force": label, "force_N": d["force_N"], "limited_by": d["limiting_cylinder"],
+                    **{f"{j}_deg": d["angles_deg"][j] for j in JOINTS},
+                    **{f"{j}_pressure_Pa": d["pressures_Pa"][j] for j in JOINTS}})
+    _print_table(dig, "ISO 6015 digging forces (pressures per cylinder: + piston side, - rod side)")
+    _print_table([{k: v for k, v in r.items() if k != "tipping_load_N" or sheet["lift_capacity"][0]["tipping_load_N"] is not None}
+                  for r in sheet["lift_capacity"]],
+                 f"ISO 10567 lift capacity at the bucket pin (grid {sheet['lift_grid_spacing_m']:g} m; rated = 87 % of "
+                 "the hydraulic limit, tipping 75 % where given)")
+    _print_table([{**{k: v for k, v in r.items() if k not in ("description", "min_diameter_m")},
+                   "min_diameter_mm": None if r["min_diameter_m"] is None else r["min_diameter_m"] * 1e3}
+                  for r in sheet["pin_loads"]],
+                 "Peak pin loads over the motion, ISO 6015 and lift cases (direction from base x, counter-clockwise; "
+                 "minimum diameter in shear at pins.allowable_shear_stress_mpa)")
+
+
 # ----------------------------------------------------------------------------- trajectory
 
 
