@@ -1,0 +1,447 @@
+"""Spec-sheet statics (excavator_sizing/specs.py) against independent computations written here.
+
+* digging force: virtual work with finite-difference cylinder lengths and tip positions;
+* pin loads: free-body balance of every body (forces and moments, 1e-9 relative) with accelerations
+  from a complex-number forward kinematics, and a recursive Newton-Euler of the torque-driven chain;
+* working range: dense brute-force forward kinematics over the joint-range box;
+* lift capacity: torque balance about C (arm cylinder) and about A (boom cylinder) by hand.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from excavator_sizing import specs as sp
+from excavator_sizing.cli import main
+from excavator_sizing.design import JOINTS, REFERENCE_DESIGN, DesignError, load_design, read_toml
+from excavator_sizing.kinematics import cylinder_lengths, joint_ranges, link_points
+
+DESIGN = load_design()
+RANGES = joint_ranges(DESIGN)
+
+
+def fk(design, q):
+    """Complex-number forward kinematics: A, C, D, N and the centres of mass G2..G4, each (N,) complex."""
+    q = np.atleast_2d(q)
+    phi = np.cumsum(q, axis=1)
+    e = np.exp(1j * phi)
+    lk = list(design.links)
+    c = lk[0].length_m * e[:, 0]
+    d = c + lk[1].length_m * e[:, 1]
+    n = d + lk[2].length_m * e[:, 2]
+    out = {"A": np.zeros(len(q), complex), "C": c, "D": d, "N": n}
+    for k, (name, distal) in enumerate((("G2", c), ("G3", d), ("G4", n))):
+        # G from the distal pin: back along the link by L_G cos(sigma), sideways by L_G sin(sigma)
+        out[name] = distal + lk[k].com_from_distal_pin_m * e[:, k] * (-np.cos(lk[k].com_angle_rad) + 1j * np.sin(lk[k].com_angle_rad))
+    return out
+
+
+def accelerations(design, q, qd, qdd):
+    """Accelerations of G2..G4 (complex) by differentiating z = sum r_k exp(i phi_k) twice."""
+    q, qd, qdd = (np.atleast_2d(v) for v in (q, qd, qdd))
+    phi, w, a = np.cumsum(q, axis=1), np.cumsum(qd, axis=1), np.cumsum(qdd, axis=1)
+    lk = list(design.links)
+    out = {}
+    for k in range(3):
+        total = 0
+        for m in range(k + 1):
+            if m < k:
+                r = lk[m].length_m
+            else:
+                r = lk[m].length_m + lk[m].com_from_distal_pin_m * (-np.cos(lk[m].com_angle_rad) + 1j * np.sin(lk[m].com_angle_rad))
+            total = total + r * (1j * a[:, m] - w[:, m] ** 2) * np.exp(1j * phi[:, m])
+        out[f"G{k + 2}"] = total
+    return out, a
+
+
+def vec(z):
+    return np.stack([z.real, z.imag], axis=-1)
+
+
+def cross(a, b):
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def random_states(n, seed=1):
+    rng = np.random.default_rng(seed)
+    q = RANGES[:, 0] + rng.random((n, 3)) * (RANGES[:, 1] - RANGES[:, 0])
+    return q, rng.normal(0, 0.8, (n, 3)), rng.normal(0, 3.0, (n, 3)), rng.normal(0, 3000.0, (n, 2)), rng.normal(0, 2000.0, (n, 2))
+
+
+# ----------------------------------------------------------------------------- ISO 6015 by virtual work
+
+
+def virtual_work_digging(design, q, kind, h=1e-6):
+    """Tool force at the first limit, from virtual work: F_c dL_c = -F_soil . dN for each joint c (no weights)."""
+    q = np.asarray(q, float)
+    pivot = "D" if kind == "bucket" else "C"
+    p = fk(design, q[None])
+    r = p["N"][0] - p[pivot][0]
+    e = -1j * r / abs(r)                         # clockwise tangent: the way the tip moves while digging
+    forces = np.empty(3)
+    for c in range(3):
+        dq = np.zeros(3)
+        dq[c] = h
+        dl = (cylinder_lengths(design, q + dq)[0, c] - cylinder_lengths(design, q - dq)[0, c]) / (2 * h)
+        dn = (fk(design, (q + dq)[None])["N"][0] - fk(design, (q - dq)[None])["N"][0]) / (2 * h)
+        # unit tool force f e on the soil: the soil pushes the tip with -e; F_c dL = -(-e) . dN
+        forces[c] = (e.real * dn.real + e.imag * dn.imag) / dl
+    working, holding = design.relief.working_pressure_pa, design.relief.holding_pressure_pa
+    limits = []
+    for c, j in enumerate(JOINTS):
+        cyl = getattr(design.cylinders, j)
+        p_c = working if j == kind else holding
+        area = math.pi / 4 * (cyl.bore_m ** 2 if forces[c] > 0 else cyl.bore_m ** 2 - cyl.rod_m ** 2) * cyl.count
+        limits.append(p_c * area / abs(forces[c]))
+    k = int(np.argmin(limits))
+    return limits[k], JOINTS[k], forces * limits[k]
+
+
+@pytest.mark.parametrize("kind", ["bucket", "arm"])
+@pytest.mark.parametrize("overrides", [(), ("relief.holding_pressure_mpa=30", "valves.max_pressure_mpa=35"),
+                                       ("cylinders.boom.count=2", "relief.holding_pressure_mpa=20")])
+def test_digging_force_matches_virtual_work(kind, overrides):
+    design = load_design(None, list(overrides))
+    q, *_ = random_states(6, seed=3)
+    dig = sp.digging_force(design, q, kind)
+    for i in range(len(q)):
+        force, limiting, cyl = virtual_work_digging(design, q[i], kind)
+        assert dig.force_n[i] == pytest.approx(force, rel=1e-6)
+        assert JOINTS[dig.limiting[i]] == limiting
+        np.testing.assert_allclose(dig.cylinder_force_n[i], cyl, rtol=1e-6)
+        # the limiting cylinder sits exactly at its pressure limit
+        p = dig.pressure_pa[i, dig.limiting[i]]
+        assert abs(p) == pytest.approx(design.relief.working_pressure_pa if limiting == kind
+                                       else design.relief.holding_pressure_pa, rel=1e-12)
+
+
+def test_digging_acting_cylinder_pushes_on_its_digging_stroke():
+    # with high holding pressure only the acting cylinder limits; this design digs by extending (EEE)
+    design = load_design(None, ["relief.holding_pressure_mpa=35", "valves.max_pressure_mpa=35"])
+    curves = sp.digging_curves(design, n=41)
+    for i, kind in ((2, "bucket"), (1, "arm")):
+        d = curves[kind]
+        assert np.all(d.cylinder_force_n[:, i] > 0)
+        acting = d.limiting == i
+        assert acting.mean() > 0.5
+        np.testing.assert_allclose(d.pressure_pa[acting, i], 35e6 * 0 + design.relief.working_pressure_pa, rtol=1e-12)
+
+
+def test_square_pose_has_each_cylinder_at_90_degrees():
+    q, exact = sp.square_pose_rad(DESIGN)
+    assert exact.all()
+    pts = link_points(DESIGN, q[None])
+    levers = {"boom": pts["boom_rod"] - pts["A"], "arm": pts["arm_rod"] - pts["C"], "bucket": pts["K"] - pts["L"]}
+    for j in JOINTS:
+        cyl = pts[f"{j}_rod"] - pts[f"{j}_barrel"]
+        cosang = (cyl * levers[j]).sum() / (np.linalg.norm(cyl) * np.linalg.norm(levers[j]))
+        assert abs(cosang) < 1e-9
+
+
+def test_arm_digging_bucket_tip_in_line_with_arm():
+    assert sp.iso_arm_bucket_angle_rad(DESIGN) == 0.0
+    d = sp.digging_curves(DESIGN, n=5)["arm"]
+    p = fk(DESIGN, d.q_rad)
+    np.testing.assert_allclose(d.radius_m, np.abs(p["N"] - p["C"]), rtol=1e-12)
+    np.testing.assert_allclose(np.abs(p["N"] - p["C"]), DESIGN.links.arm.length_m + DESIGN.links.bucket.length_m, rtol=1e-12)
+
+
+# ----------------------------------------------------------------------------- pin loads
+
+
+@pytest.mark.parametrize("gravity", [None, 0.0])
+def test_pin_loads_free_body_balance(gravity):
+    q, qd, qdd, tip, wd = random_states(40)
+    pf = sp.pin_forces(DESIGN, q, qd, qdd, tip, wd, gravity_m_s2=gravity)
+    g = DESIGN.gravity_m_s2 if gravity is None else gravity
+    acc, alpha = accelerations(DESIGN, q, qd, qdd)
+    z = fk(DESIGN, q)
+    for k, body in enumerate(JOINTS):
+        link = list(DESIGN.links)[k]
+        gk = vec(z[f"G{k + 2}"])
+        total = sum(f for _, f in pf.on_body[body])
+        scale = max(np.abs(f).max() for _, f in pf.on_body[body])
+        resid = total + link.mass_kg * np.array([0.0, -g]) - link.mass_kg * vec(acc[f"G{k + 2}"])
+        assert np.abs(resid).max() <= 1e-9 * scale
+        moment = sum(cross(pf.points[name] - gk, f) for name, f in pf.on_body[body])
+        lever = max(np.abs(pf.points[name] - gk).max() for name, _ in pf.on_body[body])
+        assert np.abs(moment - link.inertia_kg_m2 * alpha[:, k]).max() <= 1e-9 * scale * lever
+    # the points used are the true pins
+    for name in ("C", "D", "N"):
+        np.testing.assert_allclose(pf.points[name], vec(z[name]), atol=1e-12)
+    # four-bar joint K: cylinder rod, side link and coupler balance (massless pin)
+    k = pf.points["K"]
+    u = (k - pf.points["bucket_barrel"]) / np.linalg.norm(k - pf.points["bucket_barrel"], axis=1)[:, None]
+    f_cyl_on_k = pf.cylinder_force_n[:, 2, None] * u
+    f_side_on_k = -pf.pin["L"]   # the side link pulls L with -(force on K): two-force member
+    f_coupler_on_k = -pf.pin["G"]
+    s = np.abs(f_cyl_on_k).max()
+    assert np.abs(f_cyl_on_k + f_side_on_k + f_coupler_on_k).max() <= 1e-9 * s
+
+
+def newton_euler(design, q, qd, qdd, tip, wd, g):
+    """Recursive Newton-Euler of the chain driven by joint torques: force each joint passes outwards
+    (proximal body on distal body) and the joint torques, written from scratch."""
+    acc, alpha = accelerations(design, q, qd, qdd)
+    z = fk(design, q)
+    links = list(design.links)
+    up = np.array([0.0, g])
+    f4 = links[2].mass_kg * (vec(acc["G4"]) + up) - tip
+    t4 = links[2].inertia_kg_m2 * alpha[:, 2] + cross(vec(z["G4"] - z["D"]), links[2].mass_kg * (vec(acc["G4"]) + up)) \
+        - cross(vec(z["N"] - z["D"]), tip)
+    f3 = f4 + links[1].mass_kg * (vec(acc["G3"]) + up) - wd
+    t3 = (links[1].inertia_kg_m2 * alpha[:, 1] + cross(vec(z["G3"] - z["C"]), links[1].mass_kg * (vec(acc["G3"]) + up))
+          + t4 + cross(vec(z["D"] - z["C"]), f4) - cross(vec(z["D"] - z["C"]), wd))
+    f2 = f3 + links[0].mass_kg * (vec(acc["G2"]) + up)
+    t2 = (links[0].inertia_kg_m2 * alpha[:, 0] + cross(vec(z["G2"]), links[0].mass_kg * (vec(acc["G2"]) + up))
+          + t3 + cross(vec(z["C"]), f3))
+    return (f2, f3, f4), np.stack([t2, t3, t4], axis=1)
+
+
+def test_pin_loads_against_newton_euler_joint_reactions():
+    q, qd, qdd, tip, wd = random_states(30, seed=7)
+    pf = sp.pin_forces(DESIGN, q, qd, qdd, tip, wd)
+    (f2, f3, f4), tau = newton_euler(DESIGN, q, qd, qdd, tip, wd, DESIGN.gravity_m_s2)
+    on = {b: dict(pf.on_body[b]) for b in JOINTS}
+    scale = np.abs(f2).max()
+    # base on boom: pin A plus the boom cylinder's rod pin (the boom cylinder stands on the base)
+    np.testing.assert_allclose(on["boom"]["A"] + on["boom"]["boom_rod"], f2, atol=1e-9 * scale)
+    # boom on arm: pin C plus the arm cylinder's rod pin on the arm
+    np.testing.assert_allclose(on["arm"]["C"] + on["arm"]["arm_rod"], f3, atol=1e-9 * scale)
+    # arm on bucket: pin D plus the coupler at G
+    np.testing.assert_allclose(on["bucket"]["D"] + on["bucket"]["G"], f4, atol=1e-9 * scale)
+    # the joint torques are the cylinders' moments: boom cylinder about A, arm cylinder about C, coupler about D
+    np.testing.assert_allclose(cross(pf.points["boom_rod"], on["boom"]["boom_rod"]), tau[:, 0], atol=1e-9 * np.abs(tau).max())
+    np.testing.assert_allclose(cross(pf.points["arm_rod"] - pf.points["C"], on["arm"]["arm_rod"]), tau[:, 1],
+                               atol=1e-9 * np.abs(tau).max())
+    np.testing.assert_allclose(cross(pf.points["G"] - pf.points["D"], on["bucket"]["G"]), tau[:, 2],
+                               atol=1e-9 * np.abs(tau).max())
+
+
+def test_pin_load_peaks_cover_every_pin_and_diameter_meets_allowable_stress():
+    rows = sp.pin_load_peaks(DESIGN)
+    assert [r["pin"] for r in rows] == list(sp.PIN_NAMES)
+    cases = {r["case"].split()[0] for r in rows}
+    assert cases <= {"free", "digging", "ISO"}
+    for r in rows:
+        tau = 4 * r["peak_force_N"] / (DESIGN.pins.shear_planes * math.pi * r["min_diameter_m"] ** 2)
+        assert tau == pytest.approx(DESIGN.pins.allowable_shear_stress_pa, rel=1e-12)
+        assert -180.0 <= r["direction_deg"] <= 180.0
+    # a cylinder's two pins carry the same force, opposite in direction
+    by = {r["pin"]: r for r in rows}
+    for j in JOINTS:
+        assert by[f"{j}_rod"]["peak_force_N"] == pytest.approx(by[f"{j}_barrel"]["peak_force_N"], rel=1e-12)
+
+
+def test_pin_loads_split_between_parallel_cylinders():
+    two = load_design(None, ["cylinders.boom.count=2"])
+    q, qd, qdd, tip, wd = random_states(5)
+    one_pf, two_pf = sp.pin_forces(DESIGN, q, qd, qdd, tip, wd), sp.pin_forces(two, q, qd, qdd, tip, wd)
+    np.testing.assert_allclose(two_pf.pin["boom_rod"], one_pf.pin["boom_rod"] / 2, rtol=1e-12)
+    np.testing.assert_allclose(two_pf.pin["A"], one_pf.pin["A"], rtol=1e-12)
+
+
+# ----------------------------------------------------------------------------- working range
+
+
+def brute_grid(n):
+    axes = [np.linspace(lo, hi, n) for lo, hi in RANGES]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def test_working_range_against_brute_force_grid():
+    wr = sp.working_range(DESIGN)
+    h = DESIGN.machine.boom_foot_height_m
+    q = brute_grid(121)
+    n = vec(fk(DESIGN, q)["N"])
+    # the optimiser must beat every grid point, and the grid's best lies within its resolution
+    # (step 0.7-1.2 deg; at a smooth optimum the loss is below (l1+l2+l3) (half step)^2 ~ 1e-3 m)
+    for value, brute in ((wr.max_reach_m, n[:, 0].max()), (wr.max_cutting_height_m, n[:, 1].max() + h),
+                         (wr.max_digging_depth_m, -n[:, 1].min() - h)):
+        assert value >= brute - 1e-12
+        assert value <= brute + 1e-3
+    # at ground level: grid points within 2 mm of the ground; the slope of x along the ground line is
+    # bounded, so 2 mm of height is worth a few mm of reach
+    near = np.abs(n[:, 1] + h) < 2e-3
+    assert wr.max_reach_at_ground_m >= n[near, 0].max() - 1e-2
+    assert wr.max_reach_at_ground_m <= n[near, 0].max() + 1e-2
+    tip = vec(fk(DESIGN, wr.max_reach_at_ground_q[None])["N"])[0]
+    assert tip[1] == pytest.approx(-h, abs=1e-9) and tip[0] == pytest.approx(wr.max_reach_at_ground_m, abs=1e-12)
+    # dump height: highest bucket pin over a dense (boom, arm) grid, bucket at the end of its dump stroke
+    t2, t3 = np.meshgrid(np.linspace(*RANGES[0], 801), np.linspace(*RANGES[1], 801), indexing="ij")
+    qq = np.column_stack([t2.ravel(), t3.ravel(), np.full(t2.size, RANGES[2, 1])])
+    z = fk(DESIGN, qq)
+    k = int(np.argmax(z["D"].imag))
+    pts = link_points(DESIGN, qq[k][None])
+    lowest = min(z["D"].imag[k], z["N"].imag[k], pts["G"][0, 1])
+    assert wr.max_dump_height_m == pytest.approx(lowest + h, abs=1e-4)
+
+
+# ----------------------------------------------------------------------------- lift capacity by hand
+
+
+def hand_lift_limits(design, q):
+    """Load at D that the boom cylinder (moments about A of boom+arm+bucket) and the arm cylinder
+    (moments about C of arm+bucket) hold at the working pressure, by torque balance."""
+    pts = link_points(design, q[None])
+    p = {k: v[0] for k, v in pts.items()}
+    g = design.gravity_m_s2
+    links = list(design.links)
+    weight = lambda m: np.array([0.0, -m * g])  # noqa: E731
+    pw = design.relief.working_pressure_pa
+    out = []
+    for j, pivot, bodies in (("boom", p["A"], ((0, "G2"), (1, "G3"), (2, "G4"))), ("arm", p["C"], ((1, "G3"), (2, "G4")))):
+        cyl = getattr(design.cylinders, j)
+        u = (p[f"{j}_rod"] - p[f"{j}_barrel"]) / np.linalg.norm(p[f"{j}_rod"] - p[f"{j}_barrel"])
+        arm_f = cross(p[f"{j}_rod"] - pivot, u)         # moment of a unit push on the rod-end body
+        m_weights = sum(cross(p[name] - pivot, weight(links[i].mass_kg)) for i, name in bodies)
+        m_unit_load = cross(p["D"] - pivot, np.array([0.0, -1.0]))
+        # balance: F arm_f + m_weights + W m_unit_load = 0  ->  F = a + b W
+        a, b = -m_weights / arm_f, -m_unit_load / arm_f
+        limit = pw * math.pi / 4 * (cyl.bore_m ** 2 if b > 0 else cyl.bore_m ** 2 - cyl.rod_m ** 2) * cyl.count
+        out.append(((limit if b > 0 else -limit) - a) / b)
+    return out
+
+
+def test_lift_capacity_by_hand():
+    lift = sp.lift_capacity(DESIGN)
+    assert len(lift.reach_m) >= 6
+    for i in range(len(lift.reach_m)):
+        boom, arm = hand_lift_limits(DESIGN, lift.q_rad[i])
+        assert lift.boom_limit_n[i] == pytest.approx(boom, rel=1e-9)
+        assert lift.arm_limit_n[i] == pytest.approx(arm, rel=1e-9)
+        assert lift.rated_n[i] == pytest.approx(0.87 * min(boom, arm), rel=1e-9)
+        d = fk(DESIGN, lift.q_rad[i][None])["D"][0]
+        assert d.real == pytest.approx(lift.reach_m[i], abs=1e-12)
+        assert d.imag + DESIGN.machine.boom_foot_height_m == pytest.approx(lift.height_m[i], abs=1e-12)
+    # the grid spacing is the largest of the standard's steps that gives 6 points
+    assert lift.spacing_m in sp.LIFT_SPACINGS_M
+
+
+def test_lift_capacity_tipping_by_hand():
+    design = load_design(None, ["machine.mass_kg=900", "machine.cog_x_mm=-900", "machine.tipping_line_x_mm=300"])
+    lift = sp.lift_capacity(design)
+    g = design.gravity_m_s2
+    for i in range(len(lift.reach_m)):
+        z = fk(design, lift.q_rad[i][None])
+        x_t = 0.3
+        if z["D"][0].real <= x_t:
+            assert lift.tipping_n[i] == np.inf
+            continue
+        moment_links = sum(lk.mass_kg * g * (z[f"G{k + 2}"][0].real - x_t) for k, lk in enumerate(design.links))
+        tip = (900 * g * (x_t + 0.9) - moment_links) / (z["D"][0].real - x_t)
+        assert lift.tipping_n[i] == pytest.approx(tip, rel=1e-12)
+        assert lift.rated_n[i] == pytest.approx(min(0.87 * lift.hydraulic_n[i], 0.75 * tip), rel=1e-12)
+    assert "tipping" in set(lift.limiting)
+
+
+# ----------------------------------------------------------------------------- design keys and CLI
+
+
+@pytest.mark.parametrize("override, key", [
+    ("machine.boom_foot_height_mm=0", "machine.boom_foot_height_mm"),
+    ("machine.boom_foot_height_mm='high'", "machine.boom_foot_height_mm"),
+    ("machine.mass_kg=800", "machine.cog_x_mm"),
+    ("relief.working_pressure_mpa=18", "relief.working_pressure_mpa"),
+    ("relief.holding_pressure_mpa=10", "relief.holding_pressure_mpa"),
+    ("relief.holding_pressure_mpa=40", "relief.holding_pressure_mpa"),
+    ("cylinders.boom.count=0", "cylinders.boom.count"),
+    ("cylinders.arm.count=1.5", "cylinders.arm.count"),
+    ("pins.allowable_shear_stress_mpa=-5", "pins.allowable_shear_stress_mpa"),
+    ("pins.shear_planes=3", "pins.shear_planes"),
+])
+def test_bad_spec_keys_name_the_key(override, key, capsys):
+    with pytest.raises(DesignError) as exc:
+        load_design(None, [override])
+    assert exc.value.key == key
+    with pytest.raises(SystemExit) as ex:
+        main(["specs", "--set", override])
+    assert ex.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and key in err and "Traceback" not in err
+
+
+def test_tipping_line_behind_centre_of_gravity_refused():
+    with pytest.raises(DesignError) as exc:
+        load_design(None, ["machine.mass_kg=900", "machine.cog_x_mm=500", "machine.tipping_line_x_mm=300"])
+    assert exc.value.key == "machine.tipping_line_x_mm"
+
+
+def test_specs_without_machine_table_names_the_key(tmp_path, capsys):
+    raw, _ = read_toml(REFERENCE_DESIGN, "design", "")
+    text = REFERENCE_DESIGN.read_text()
+    cut = text.index("[machine]")
+    end = text.index("[relief]")
+    path = tmp_path / "no-machine.toml"
+    path.write_text(text[:cut] + text[end:])
+    assert "machine" in raw
+    with pytest.raises(SystemExit) as ex:
+        main(["specs", "--design", str(path)])
+    assert ex.value.code == 2
+    err = capsys.readouterr().err
+    assert "machine.boom_foot_height_mm" in err and err.count("\n") == 1
+
+
+def test_relief_defaults_to_supply_pressure(tmp_path):
+    text = REFERENCE_DESIGN.read_text()
+    path = tmp_path / "no-relief.toml"
+    path.write_text(text[:text.index("[relief]")] + text[text.index("[pins]"):])
+    d = load_design(path, ["pump.supply_pressure_mpa=13"])
+    assert sp.pressures(d) == (13e6, 13e6)
+
+
+@pytest.mark.parametrize("pose", ["7", "a,b,c", "10,-200,0", "nan,-90,0"])
+def test_bad_pose_is_one_line(pose, capsys):
+    with pytest.raises(SystemExit) as ex:
+        main(["specs", "--pose", pose])
+    assert ex.value.code == 2
+    err = capsys.readouterr().err
+    assert "--pose" in err and err.count("\n") == 1
+
+
+def test_specs_json_fields(capsys):
+    with pytest.raises(SystemExit) as ex:
+        main(["specs", "--format", "json", "--pose", "square"])
+    assert ex.value.code == 0
+    data = json.loads(capsys.readouterr().out)
+    for key in ("working_pressure_Pa", "bucket_digging_force_N", "arm_digging_force_N", "max_reach_m",
+                "max_reach_at_ground_m", "max_digging_depth_m", "max_cutting_height_m", "max_dump_height_m",
+                "boom_foot_height_m", "lift_capacity", "pin_loads"):
+        assert key in data
+    wr = sp.working_range(DESIGN)
+    assert data["max_reach_m"] == pytest.approx(wr.max_reach_m, rel=1e-12)
+    assert data["bucket_digging_force_N"] == max(sp.digging_curves(DESIGN)["bucket"].force_n)
+    assert len(data["pin_loads"]) == len(sp.PIN_NAMES)
+    assert {"reach_m", "height_m", "rated_capacity_N", "limiting"} <= set(data["lift_capacity"][0])
+    q, _ = sp.square_pose_rad(DESIGN)
+    assert data["pose"]["bucket"]["force_N"] == pytest.approx(float(sp.digging_force(DESIGN, q[None], "bucket").force_n[0]))
+
+
+def test_specs_csv_agrees_with_json(capsys):
+    with pytest.raises(SystemExit):
+        main(["specs", "--format", "csv"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0] == "key,quantity,value,unit"
+    rows = {ln.split(",")[0]: ln.split(",")[2] for ln in lines[1:]}
+    assert float(rows["max_reach_m"]) == sp.working_range(DESIGN).max_reach_m
+
+
+def test_specs_imports_neither_matplotlib_nor_pandas():
+    code = (
+        "import sys\n"
+        "from excavator_sizing.cli import main\n"
+        "try:\n"
+        "    main(['specs', '--format', 'json'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'pandas'))\n"
+        "print('HEAVY', heavy, file=sys.stderr)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "HEAVY []" in out.stderr
