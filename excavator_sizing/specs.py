@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .design import JOINTS, Design, DesignError
-from .dynamics import inverse_dynamics, joint_torques, link_parameters
+from .dynamics import inverse_dynamics, link_parameters, tip_position
 from .kinematics import cylinder_jacobians, joint_ranges, link_points
 
 CURL = -1.0  # sign of the digging rotation of arm and bucket (clockwise, base frame)
@@ -259,28 +259,45 @@ def square_pose_rad(design: Design) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _tip(design: Design, q):
-    pts = link_points(design, q)
-    return pts["N"]
+    return tip_position(design, q)
 
 
-def _box_extreme(design: Design, value, grid: int = 21):
-    """Largest ``value(q)`` over the joint-range box: a vectorised grid, then L-BFGS-B from the best points."""
-    from scipy.optimize import minimize
+def _tip_value(design: Design, axis: int, sign: float, upto: int = 3):
+    """``sign`` x (coordinate ``axis`` of the tip N, or of the bucket pin D with ``upto=2``), vectorised."""
+    lengths = link_parameters(design)[0].copy()
+    lengths[upto:] = 0.0
 
+    def value(q):
+        phi = np.cumsum(np.atleast_2d(q), axis=1)
+        trig = np.cos(phi) if axis == 0 else np.sin(phi)
+        return sign * (lengths * trig).sum(axis=1)
+
+    return value
+
+
+def _box_extreme(design: Design, value, grid: int = 21, zoom: int = 11, rounds: int = 40):
+    """Largest ``value(q)`` over the joint-range box by a vectorised grid search that zooms in.
+
+    A ``grid``^3 grid over the joint ranges, then ``rounds`` times a ``zoom``^3 grid of +-2 steps
+    around the best point, clipped to the ranges (the step shrinks 2.5-fold per round, to below 1e-12 rad).
+    Returns the value and the pose.
+    """
     r = joint_ranges(design)
     axes = [np.linspace(lo, hi, grid) for lo, hi in r]
     q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     v = value(q)
-    best_v, best_q = -np.inf, None
-    for k in np.argsort(v)[-4:]:
-        res = minimize(lambda x: -float(value(x[None])[0]), q[k], method="L-BFGS-B", bounds=r,
-                       options={"ftol": 1e-15, "gtol": 1e-12})
-        cand = np.clip(res.x, r[:, 0], r[:, 1])
-        cv = float(value(cand[None])[0])
-        if cv > best_v:
-            best_v, best_q = cv, cand
-    if v.max() > best_v:
-        best_v, best_q = float(v.max()), q[np.argmax(v)]
+    k = int(np.argmax(v))
+    best_v, best_q = float(v[k]), q[k]
+    half = 2.0 * (r[:, 1] - r[:, 0]) / (grid - 1)
+    for _ in range(rounds):
+        lo, hi = np.maximum(best_q - half, r[:, 0]), np.minimum(best_q + half, r[:, 1])
+        axes = [np.linspace(a, b, zoom) for a, b in zip(lo, hi)]
+        q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        v = value(q)
+        k = int(np.argmax(v))
+        if v[k] >= best_v:
+            best_v, best_q = float(v[k]), q[k]
+        half = half * 4.0 / (zoom - 1)
     return best_v, best_q
 
 
@@ -353,12 +370,12 @@ def working_range(design: Design) -> WorkingRange:
     ground. Each extreme: a vectorised grid over the joint ranges refined by bounded optimisation.
     """
     h = boom_foot_height_m(design)
-    reach, q_reach = _box_extreme(design, lambda q: _tip(design, q)[:, 0])
-    top, q_top = _box_extreme(design, lambda q: _tip(design, q)[:, 1])
-    low, q_low = _box_extreme(design, lambda q: -_tip(design, q)[:, 1])
+    reach, q_reach = _box_extreme(design, _tip_value(design, 0, 1.0))
+    top, q_top = _box_extreme(design, _tip_value(design, 1, 1.0))
+    low, q_low = _box_extreme(design, _tip_value(design, 1, -1.0))
     ground_reach, q_ground = _reach_at_ground(design, -h)
     dump_end = joint_ranges(design)[2, 0] if CURL > 0 else joint_ranges(design)[2, 1]
-    d_top, q_dump = _box_extreme(design, lambda q: link_points(design, q)["D"][:, 1])
+    d_top, q_dump = _box_extreme(design, _tip_value(design, 1, 1.0, upto=2))
     q_dump = np.array([q_dump[0], q_dump[1], dump_end])
     dump = float(bucket_points(design, q_dump[None])[0, :, 1].min()) + h
     return WorkingRange(h, reach, q_reach, ground_reach, q_ground, low - h, q_low, top + h, q_top, dump, q_dump)
@@ -583,7 +600,7 @@ def pin_forces(design: Design, q, qd=None, qdd=None, tip_force_n=None, pin_load_
     return PinForces(points, on, pin, force)
 
 
-def load_cases(design: Design):
+def load_cases(design: Design, curves=None, lift=None):
     """Every load case for the pin loads: (label, q, qd, qdd, tip force, load at D, time [s], gravity).
 
     The sizing motion cases (``sizing.sized_cases``: all eight in free space and the design's digging
@@ -596,10 +613,10 @@ def load_cases(design: Design):
     for load, case in sizing.sized_cases(design):
         m = sizing.case_motion(design, case, load)
         yield f"{load} {case}", m.q, m.qd, m.qdd, m.tip_force_n, None, m.time_s, None
-    for kind, dig in digging_curves(design).items():
+    for kind, dig in (curves or digging_curves(design)).items():
         z = np.zeros_like(dig.q_rad)
         yield f"ISO 6015 {kind}", dig.q_rad, z, z, dig.soil_force_n, None, None, 0.0
-    lift = lift_capacity(design)
+    lift = lift or lift_capacity(design)
     z = np.zeros_like(lift.q_rad)
     w = np.column_stack([np.zeros(len(lift.q_rad)), -lift.hydraulic_n])
     yield "ISO 10567 lift", lift.q_rad, z, z, None, w, None, None
@@ -610,12 +627,12 @@ def min_pin_diameter_m(force_n, allowable_shear_stress_pa: float, shear_planes: 
     return np.sqrt(4.0 * np.asarray(force_n, float) / (shear_planes * np.pi * allowable_shear_stress_pa))
 
 
-def pin_load_peaks(design: Design) -> list[dict]:
+def pin_load_peaks(design: Design, curves=None, lift=None) -> list[dict]:
     """Peak force at every pin over :func:`load_cases`: magnitude [N], direction [deg from base x,
     counter-clockwise], the case, time or pose where it occurs, and the minimum pin diameter [m]
     from ``pins.allowable_shear_stress_mpa`` (None without a [pins] table)."""
     peaks: dict[str, dict] = {}
-    for label, q, qd, qdd, tip, wd, time_s, gravity in load_cases(design):
+    for label, q, qd, qdd, tip, wd, time_s, gravity in load_cases(design, curves, lift):
         pf = pin_forces(design, q, qd, qdd, tip, wd, gravity_m_s2=gravity)
         for name, f in pf.pin.items():
             mag = np.hypot(f[:, 0], f[:, 1])
@@ -700,7 +717,7 @@ def spec_sheet(design: Design, pose_rad=None, pose_name: str | None = None) -> d
              "limiting": str(lift.limiting[i])} for i in range(len(lift.reach_m))],
         "pin_allowable_shear_stress_Pa": design.pins.allowable_shear_stress_pa if design.pins else None,
         "pin_shear_planes": design.pins.shear_planes if design.pins else None,
-        "pin_loads": pin_load_peaks(design),
+        "pin_loads": pin_load_peaks(design, curves, lift),
         "pose": None,
     }
     if pose_rad is not None:
