@@ -669,16 +669,32 @@ def pose_digging(design: Design, q) -> dict:
     return {kind: _pose_row(digging_force(design, q, kind), 0) for kind in ("bucket", "arm")}
 
 
-def spec_sheet(design: Design, pose_rad=None, pose_name: str | None = None) -> dict:
+@dataclass(frozen=True)
+class SpecResults:
+    """Everything the spec sheet and its report section show, computed once."""
+
+    curves: dict
+    working_range: WorkingRange
+    lift: LiftCapacity
+    sheet: dict
+
+
+def spec_results(design: Design, pose_rad=None, pose_name: str | None = None) -> SpecResults:
+    """Digging curves, working range, lift capacity, pin loads and the summary dict of :func:`spec_sheet`."""
+    curves = digging_curves(design)
+    wr = working_range(design)
+    lift = lift_capacity(design)
+    return SpecResults(curves, wr, lift, spec_sheet(design, pose_rad, pose_name, _parts=(curves, wr, lift)))
+
+
+def spec_sheet(design: Design, pose_rad=None, pose_name: str | None = None, _parts=None) -> dict:
     """Every spec-sheet figure as one JSON-ready dict (SI units in the key names)."""
     working, holding = pressures(design)
-    curves = digging_curves(design)
+    curves, wr, lift = _parts or (digging_curves(design), working_range(design), lift_capacity(design))
     digging = {}
     for kind, dig in curves.items():
         k = int(np.argmax(dig.force_n))
         digging[kind] = _pose_row(dig, k)
-    wr = working_range(design)
-    lift = lift_capacity(design)
 
     def deg(qv):
         return None if qv is None else {j: float(np.degrees(qv[i])) for i, j in enumerate(JOINTS)}

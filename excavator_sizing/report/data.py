@@ -31,6 +31,8 @@ class ReportData:
     simulation: object = None
     simulation_note: str = ""
     overrides: tuple = ()
+    specs: object = None  # specs.SpecResults (issue 9); None when the design has no [machine] table
+    specs_note: str = ""
 
 
 def collect(design, result, check=None, simulation=None, overrides=(), simulation_note="") -> ReportData:
@@ -53,8 +55,18 @@ def collect(design, result, check=None, simulation=None, overrides=(), simulatio
         from ..simulation import arm_cylinder_response_time_s
 
         thesis = sizing.thesis_comparison(design, result, response_time_s=arm_cylinder_response_time_s(design))
+    specs_results, specs_note = _specs(design)
     return ReportData(design=design, result=result, check=check, series=result.timeseries, initial=initial,
                       design_bores=own, thesis=_rows(thesis), free_case=free_case, dig_case=dig_case,
                       catalogue_bores_m=bores, simulation=simulation, simulation_note=simulation_note,
-                      overrides=tuple(overrides))
+                      overrides=tuple(overrides), specs=specs_results, specs_note=specs_note)
+
+
+def _specs(design):
+    """The spec-sheet section's results, or (None, why) for a design without [machine]."""
+    if getattr(design, "machine", None) is None:
+        return None, "no [machine] table (machine.boom_foot_height_mm) in the design"
+    from .. import specs
+
+    return specs.spec_results(design), ""
 

@@ -514,14 +514,20 @@ SIMULATION_PLOTS = (
 
 
 def plot_list(data: ReportData):
-    return PLOTS + (SIMULATION_PLOTS if data.simulation is not None else ())
+    from .specs_figures import SPECS_PLOTS
+
+    return (PLOTS + (SPECS_PLOTS if getattr(data, "specs", None) is not None else ())
+            + (SIMULATION_PLOTS if data.simulation is not None else ()))
 
 
 def draw(name: str, data: ReportData, path: Path) -> None:
     """Call a drawing function by name (so tests can replace one), with the report's style."""
     import matplotlib
 
+    from . import specs_figures
+
+    func = globals().get(name) or getattr(specs_figures, name)
     with matplotlib.rc_context(RC):
-        globals()[name](data, path)
+        func(data, path)
 
 

@@ -155,6 +155,10 @@ def _write_tables(data: ReportData, folder: Path) -> list[str]:
     soil_cols = {"beta_rad": curve["beta_rad"], "beta_deg": np.degrees(curve["beta_rad"]),
                  **{k: v for k, v in curve.items() if k != "beta_rad"}}
     put("soil.csv", columns_to_csv(soil_cols))
+    if getattr(data, "specs", None) is not None:
+        from .specs_figures import write_specs_tables
+
+        write_specs_tables(data, folder, put)
     if data.simulation is not None:
         put("simulation.csv", columns_to_csv(_sim_columns(data)))
     return files
