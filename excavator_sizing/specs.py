@@ -638,7 +638,11 @@ def pin_load_peaks(design: Design, curves=None, lift=None) -> list[dict]:
             mag = np.hypot(f[:, 0], f[:, 1])
             k = int(np.argmax(mag))
             if name not in peaks or mag[k] > peaks[name]["peak_force_N"]:
-                peaks[name] = {"pin": name, "description": PIN_TEXT[name], "peak_force_N": float(mag[k]),
+                text = PIN_TEXT[name]
+                if name == "bucket_rod" and design.linkage is not None and "linkage" in (
+                        design.cylinders.bucket.rod_pin.body, design.cylinders.bucket.barrel_pin.body):
+                    text = "four-bar joint K: bucket cylinder rod end, side link and coupler (the largest of the three)"
+                peaks[name] = {"pin": name, "description": text, "peak_force_N": float(mag[k]),
                                "direction_deg": float(np.degrees(np.arctan2(f[k, 1], f[k, 0]))), "case": label,
                                "time_s": None if time_s is None else float(time_s[k]),
                                "boom_deg": float(np.degrees(q[k, 0])), "arm_deg": float(np.degrees(q[k, 1])),

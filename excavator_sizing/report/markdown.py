@@ -94,6 +94,8 @@ def summary_dict(data: ReportData, files: list[str]) -> dict:
         "assumptions": list(d.assumptions),
         "thesis_comparison": data.thesis,
         "simulation": _simulation_summary(data),
+        "specs": (_plain(data.specs.sheet) if getattr(data, "specs", None) is not None
+                  else {"included": False, "note": getattr(data, "specs_note", "")}),
         "files": files,
     }
 
@@ -110,6 +112,45 @@ def _simulation_summary(data: ReportData) -> dict:
         facts.pop("run_time_s", None)  # wall time: not a result (keeps the committed summary stable)
         out["facts"] = facts
     return out
+
+
+def _specs_markdown(data: ReportData) -> list[str]:
+    """The spec-sheet section (issue 9): headline figures; the tables are in the CSVs."""
+    res = getattr(data, "specs", None)
+    lines = ["## Spec sheet (ISO 6015 digging forces, ISO 7135 working range, ISO 10567 lift capacity)", ""]
+    if res is None:
+        return lines + [f"Not included: {getattr(data, 'specs_note', '') or 'no spec-sheet data'}.", ""]
+    s = res.sheet
+    rows = [
+        {"figure": "working pressure (acting cylinder)", "value": f"{s['working_pressure_Pa'] / 1e6:g} MPa"},
+        {"figure": "holding pressure (the other cylinders)", "value": f"{s['holding_pressure_Pa'] / 1e6:g} MPa"},
+        {"figure": "bucket digging force", "value": f"{s['bucket_digging_force_N'] / 1e3:.2f} kN "
+                                                   f"({s['bucket_digging']['limiting_cylinder']} cylinder limits)"},
+        {"figure": "arm digging force", "value": f"{s['arm_digging_force_N'] / 1e3:.2f} kN "
+                                                f"({s['arm_digging']['limiting_cylinder']} cylinder limits)"},
+        {"figure": "maximum reach", "value": f"{s['max_reach_m']:.3f} m"},
+        {"figure": "maximum reach at ground level",
+         "value": "-" if s["max_reach_at_ground_m"] is None else f"{s['max_reach_at_ground_m']:.3f} m"},
+        {"figure": "maximum digging depth", "value": f"{s['max_digging_depth_m']:.3f} m"},
+        {"figure": "maximum cutting height", "value": f"{s['max_cutting_height_m']:.3f} m"},
+        {"figure": "maximum dump height", "value": f"{s['max_dump_height_m']:.3f} m"},
+        {"figure": "boom foot pin height", "value": f"{s['boom_foot_height_m']:.3f} m"},
+    ]
+    pins = [{"pin": r["pin"], "peak": f"{r['peak_force_N'] / 1e3:.2f} kN", "direction": f"{r['direction_deg']:.1f} deg",
+             "case": r["case"], "min_d": "-" if r["min_diameter_m"] is None else f"{r['min_diameter_m'] * 1e3:.1f} mm"}
+            for r in s["pin_loads"]]
+    return lines + [
+        f"Design bores; {s['convention']}. Forces on the design's own cylinders "
+        f"(counts: {', '.join(f'{k} {v}' for k, v in s['cylinder_count'].items())}).", "",
+        _md_table(rows, ["figure", "value"]), "",
+        "![Working range](plots/specs-working-range.png)", "",
+        f"Lift capacity: {len(s['lift_capacity'])} bucket-pin positions on a {s['lift_grid_spacing_m']:g} m grid in "
+        "`lift_capacity.csv` (rated = 87 % of the hydraulic limit; 75 % of the tipping load where the design gives the "
+        "machine's mass and centre of gravity).", "",
+        "Peak pin loads over the motion cases, the ISO 6015 curves and the lift grid (`pin_loads.csv`):", "",
+        _md_table(pins, ["pin", "peak", "direction", "case", "min_d"],
+                  ["pin", "peak force", "direction (from base x)", "load case", "minimum diameter (shear)"]), "",
+    ]
 
 
 def summary_markdown(data: ReportData, plots) -> str:
@@ -194,9 +235,9 @@ def summary_markdown(data: ReportData, plots) -> str:
                                 "min_pressure_Pa") if all(k in v for v in per.values())]
             if keys:
                 lines += ["", _md_table([{"cylinder": j, **v} for j, v in per.items()], ["cylinder", *keys])]
-    lines += ["", "## Plots", ""]
+    lines += ["", *_specs_markdown(data), "## Plots", ""]
     for fname, caption, fig, _ in plots:
-        lines += [f"### {caption} (thesis Fig {fig})", "", f"![{caption}](plots/{fname})", ""]
+        lines += [f"### {caption}" + (f" (thesis Fig {fig})" if fig != "-" else ""), "", f"![{caption}](plots/{fname})", ""]
     lines += ["## Files", "",
               "All CSV files: UTF-8, comma separated, header row, no index column, full precision, SI units named "
               "in the column headers.", "",
@@ -213,6 +254,14 @@ def summary_markdown(data: ReportData, plots) -> str:
               "- `soil.csv`: N_w, N_c, N_q against the slip angle beta.",
               f"- `timeseries/<load>-<CASE>.csv` (load `free` or `digging`, CASE one of the eight): one row per time "
               f"sample at the catalogue bores; columns: {', '.join(f'`{c}`' for c in TIMESERIES_COLUMNS)}, then extras."]
+    if getattr(data, "specs", None) is not None:
+        lines += ["- `lift_capacity.csv`: ISO 10567 lift capacity, one row per bucket-pin position (`reach_m` from A, "
+                  "`height_m` above ground, `rated_capacity_N`, `hydraulic_capacity_N`, `boom_limit_N`, `arm_limit_N`, "
+                  "`tipping_load_N`, `limiting`, joint angles in rad).",
+                  "- `pin_loads.csv`: one row per pin: peak force, its direction (deg from base x, counter-clockwise), the "
+                  "load case, time or pose where it occurs, minimum diameter in shear.",
+                  "- `digging_force_curves.csv`: ISO 6015 bucket and arm digging force over the joint ranges: pose, tool "
+                  "force, tip radius, limiting cylinder, each cylinder's pressure, force and own limit."]
     if data.simulation is not None:
         lines.append("- `simulation.csv`: the coupled simulation, one row per output sample (angles, rates, piston "
                      "positions and velocities, chamber pressures, flows, valve openings, supply flow and pressure).")
