@@ -275,11 +275,11 @@ def _tip_value(design: Design, axis: int, sign: float, upto: int = 3):
     return value
 
 
-def _box_extreme(design: Design, value, grid: int = 21, zoom: int = 11, rounds: int = 40):
+def _box_extreme(design: Design, value, grid: int = 17, zoom: int = 9, rounds: int = 40):
     """Largest ``value(q)`` over the joint-range box by a vectorised grid search that zooms in.
 
     A ``grid``^3 grid over the joint ranges, then ``rounds`` times a ``zoom``^3 grid of +-2 steps
-    around the best point, clipped to the ranges (the step shrinks 2.5-fold per round, to below 1e-12 rad).
+    around the best point, clipped to the ranges (the step halves per round, to below 1e-12 rad).
     Returns the value and the pose.
     """
     r = joint_ranges(design)
@@ -301,7 +301,7 @@ def _box_extreme(design: Design, value, grid: int = 21, zoom: int = 11, rounds: 
     return best_v, best_q
 
 
-def _reach_at_ground(design: Design, ground_y_m: float, grid: int = 241):
+def _reach_at_ground(design: Design, ground_y_m: float, grid: int = 121):
     """Largest tip x with the tip on the ground line: exact bucket angle on a (theta2, theta3) grid, then SLSQP."""
     from scipy.optimize import minimize
 

@@ -20,6 +20,8 @@ import pytest
 
 import excavator_sizing as es
 from excavator_sizing import report, sizing
+from excavator_sizing import specs as sp
+from excavator_sizing.report import specs_figures
 from excavator_sizing.design import REFERENCE_DESIGN
 
 REPO = Path(__file__).resolve().parent.parent
@@ -60,6 +62,8 @@ def _expected_files(design, simulation=False) -> set[str]:
     names = {report.MARKER, "summary.json", "summary.md", *TABLES}
     names |= {f"timeseries/{load}-{case}.csv" for load in sizing.LOADS for case in sizing.MOTION_CASES}
     names |= {f"plots/{p[0]}" for p in report.PLOTS}
+    if design.machine is not None:  # the spec-sheet section (issue 9)
+        names |= set(specs_figures.SPECS_FILES) | {f"plots/{p[0]}" for p in specs_figures.SPECS_PLOTS}
     if simulation:
         names |= {"simulation.csv"} | {f"plots/{p[0]}" for p in report.SIMULATION_PLOTS}
     return names
@@ -203,6 +207,31 @@ def test_summary_md_embeds_every_plot_and_the_departures(generated):
         assert phrase in low, phrase
 
 
+def test_spec_sheet_section_agrees_with_the_specs_command(generated, design, capsys):
+    """summary.json's specs, lift_capacity.csv and pin_loads.csv are the numbers `excavator-size specs` prints."""
+    from excavator_sizing.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["specs", "--format", "json"])
+    cli = json.loads(capsys.readouterr().out)
+    s = json.loads((generated / "summary.json").read_text(encoding="utf-8"))["specs"]
+    assert s == cli
+    lift = pd.read_csv(generated / "lift_capacity.csv")
+    ref = sp.lift_capacity(design)
+    np.testing.assert_array_equal(lift["rated_capacity_N"].to_numpy(), ref.rated_n)
+    np.testing.assert_array_equal(lift["reach_m"].to_numpy(), ref.reach_m)
+    assert lift["limiting"].tolist() == list(ref.limiting)
+    pins = pd.read_csv(generated / "pin_loads.csv")
+    assert pins["pin"].tolist() == list(sp.PIN_NAMES)
+    np.testing.assert_array_equal(pins["peak_force_N"].to_numpy(), [r["peak_force_N"] for r in cli["pin_loads"]])
+    curves = pd.read_csv(generated / "digging_force_curves.csv")
+    bucket = curves[curves["curve"] == "bucket"]
+    assert bucket["force_N"].max() == cli["bucket_digging_force_N"]
+    md = (generated / "summary.md").read_text(encoding="utf-8")
+    for p in specs_figures.SPECS_PLOTS:
+        assert f"(plots/{p[0]})" in md
+
+
 # ----------------------------------------------------------------------------- committed report
 
 
@@ -248,6 +277,7 @@ def small_plots(monkeypatch):
     keep = [p for p in report.PLOTS if p[3] in ("plot_soil", "plot_bore_curves", "plot_arm")]
     assert [p[3] for p in keep] == ["plot_soil", "plot_bore_curves", "plot_arm"]
     monkeypatch.setattr(report.figures, "PLOTS", tuple(keep))
+    monkeypatch.setattr(specs_figures, "SPECS_PLOTS", ())
 
 
 @pytest.mark.parametrize("jobs", ["1", "2"])
