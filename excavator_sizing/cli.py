@@ -726,58 +726,6 @@ def soil(design_path, curve, fmt, sets, quiet):
 # ----------------------------------------------------------------------------- specs
 
 
-def _parse_pose(design, text):
-    """--pose: 'nominal', 'square' or three angles in degrees 'BOOM,ARM,BUCKET'."""
-    import numpy as np
-
-    from . import specs as sp
-    from .kinematics import joint_ranges
-
-    if text is None:
-        return None, None
-    word = text.strip().lower()
-    if word == "nominal":
-        return np.array(design.joints.nominal_rad), "nominal"
-    if word == "square":
-        return sp.square_pose_rad(design)[0], "square (each cylinder at 90 deg to its lever)"
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        deg = [float(p) for p in parts]
-    except ValueError:
-        deg = []
-    if len(deg) != 3 or not all(math.isfinite(v) for v in deg):
-        raise InputError("--pose", f"expected 'nominal', 'square' or three angles in degrees BOOM,ARM,BUCKET, got {text!r}")
-    q = np.radians(deg)
-    r = joint_ranges(design)
-    for i, j in enumerate(JOINTS):
-        lo, hi = np.degrees(r[i])
-        if not lo - 1e-9 <= deg[i] <= hi + 1e-9:
-            raise InputError("--pose", f"the {j} angle {deg[i]:g} deg lies outside its joint range "
-                             f"{lo:.2f} to {hi:.2f} deg; give an angle inside it")
-    return q, f"{deg[0]:g}, {deg[1]:g}, {deg[2]:g} deg"
-
-
-def _spec_rows(sheet) -> list[dict]:
-    rows = [
-        {"quantity": "working pressure", "value": sheet["working_pressure_Pa"], "unit": "Pa", "key": "working_pressure_Pa"},
-        {"quantity": "holding pressure", "value": sheet["holding_pressure_Pa"], "unit": "Pa", "key": "holding_pressure_Pa"},
-        {"quantity": "bucket digging force (ISO 6015)", "value": sheet["bucket_digging_force_N"], "unit": "N",
-         "key": "bucket_digging_force_N"},
-        {"quantity": "  limited by", "value": sheet["bucket_digging"]["limiting_cylinder"], "unit": "",
-         "key": "bucket_digging.limiting_cylinder"},
-        {"quantity": "arm digging force (ISO 6015)", "value": sheet["arm_digging_force_N"], "unit": "N",
-         "key": "arm_digging_force_N"},
-        {"quantity": "  limited by", "value": sheet["arm_digging"]["limiting_cylinder"], "unit": "",
-         "key": "arm_digging.limiting_cylinder"},
-    ]
-    for key, text in (("boom_foot_height_m", "boom foot pin height"), ("max_reach_m", "maximum reach (ISO 7135)"),
-                      ("max_reach_at_ground_m", "maximum reach at ground level"),
-                      ("max_digging_depth_m", "maximum digging depth"), ("max_cutting_height_m", "maximum cutting height"),
-                      ("max_dump_height_m", "maximum dump height")):
-        rows.append({"quantity": text, "value": sheet[key], "unit": "m", "key": key})
-    return rows
-
-
 @main.command(epilog="""
 \b
 Examples:
@@ -799,12 +747,12 @@ def specs(design_path, pose, fmt, sets, quiet):
 
     design = _load(design_path, sets)
     sp.boom_foot_height_m(design)
-    q, pose_name = _parse_pose(design, pose)
+    q, pose_name = sp.pose_from_text(design, pose)
     sheet = sp.spec_sheet(design, q, pose_name)
     if fmt == "json":
         click.echo(json.dumps(_plain(sheet), indent=2, allow_nan=False))
         return
-    rows = _spec_rows(sheet)
+    rows = sp.summary_rows(sheet)
     if fmt == "csv":
         _write_csv(rows, ("key", "quantity", "value", "unit"))
         return

@@ -743,3 +743,53 @@ def spec_sheet(design: Design, pose_rad=None, pose_name: str | None = None, _par
     if pose_rad is not None:
         out["pose"] = {"name": pose_name or "given", **pose_digging(design, pose_rad)}
     return out
+
+
+def pose_from_text(design: Design, text: str | None):
+    """The pose [rad] (3,) and its name from the text of ``--pose``: 'nominal', 'square'
+    (:func:`square_pose_rad`) or three joint angles in degrees 'BOOM,ARM,BUCKET' inside the ranges;
+    (None, None) for None. Bad text raises DesignError naming ``--pose``."""
+    if text is None:
+        return None, None
+    word = text.strip().lower()
+    if word == "nominal":
+        return np.array(design.joints.nominal_rad), "nominal"
+    if word == "square":
+        return square_pose_rad(design)[0], "square (each cylinder at 90 deg to its lever)"
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        deg = [float(p) for p in parts]
+    except ValueError:
+        deg = []
+    if len(deg) != 3 or not all(math.isfinite(v) for v in deg):
+        raise DesignError("--pose", f"expected 'nominal', 'square' or three angles in degrees BOOM,ARM,BUCKET, got {text!r}")
+    q = np.radians(deg)
+    r = joint_ranges(design)
+    for i, j in enumerate(JOINTS):
+        lo, hi = np.degrees(r[i])
+        if not lo - 1e-9 <= deg[i] <= hi + 1e-9:
+            raise DesignError("--pose", f"the {j} angle {deg[i]:g} deg lies outside its joint range "
+                             f"{lo:.2f} to {hi:.2f} deg; give an angle inside it")
+    return q, f"{deg[0]:g}, {deg[1]:g}, {deg[2]:g} deg"
+
+
+def summary_rows(sheet: dict) -> list[dict]:
+    """The headline figures of :func:`spec_sheet` as rows (key, quantity, value, unit; SI units)."""
+    rows = [
+        {"quantity": "working pressure", "value": sheet["working_pressure_Pa"], "unit": "Pa", "key": "working_pressure_Pa"},
+        {"quantity": "holding pressure", "value": sheet["holding_pressure_Pa"], "unit": "Pa", "key": "holding_pressure_Pa"},
+        {"quantity": "bucket digging force (ISO 6015)", "value": sheet["bucket_digging_force_N"], "unit": "N",
+         "key": "bucket_digging_force_N"},
+        {"quantity": "  limited by", "value": sheet["bucket_digging"]["limiting_cylinder"], "unit": "",
+         "key": "bucket_digging.limiting_cylinder"},
+        {"quantity": "arm digging force (ISO 6015)", "value": sheet["arm_digging_force_N"], "unit": "N",
+         "key": "arm_digging_force_N"},
+        {"quantity": "  limited by", "value": sheet["arm_digging"]["limiting_cylinder"], "unit": "",
+         "key": "arm_digging.limiting_cylinder"},
+    ]
+    for key, text in (("boom_foot_height_m", "boom foot pin height"), ("max_reach_m", "maximum reach (ISO 7135)"),
+                      ("max_reach_at_ground_m", "maximum reach at ground level"),
+                      ("max_digging_depth_m", "maximum digging depth"), ("max_cutting_height_m", "maximum cutting height"),
+                      ("max_dump_height_m", "maximum dump height")):
+        rows.append({"quantity": text, "value": sheet[key], "unit": "m", "key": key})
+    return rows

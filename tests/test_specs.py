@@ -130,7 +130,7 @@ def test_digging_acting_cylinder_pushes_on_its_digging_stroke():
         assert np.all(d.cylinder_force_n[:, i] > 0)
         acting = d.limiting == i
         assert acting.mean() > 0.5
-        np.testing.assert_allclose(d.pressure_pa[acting, i], 35e6 * 0 + design.relief.working_pressure_pa, rtol=1e-12)
+        np.testing.assert_allclose(d.pressure_pa[acting, i], design.relief.working_pressure_pa, rtol=1e-12)
 
 
 def test_square_pose_has_each_cylinder_at_90_degrees():
