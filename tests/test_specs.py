@@ -26,6 +26,22 @@ DESIGN = load_design()
 RANGES = joint_ranges(DESIGN)
 
 
+def direct_bucket_design():
+    """The reference machine with the bucket cylinder pinned straight to the bucket (no four-bar)."""
+    import tomllib
+
+    from excavator_sizing.design import design_from_mapping
+
+    raw = tomllib.loads(REFERENCE_DESIGN.read_text())
+    del raw["linkage"]
+    raw["cylinders"]["bucket"]["rod_pin"] = {"body": "bucket", "x_mm": -60.0, "y_mm": 110.0}
+    raw["joints"]["bucket"]["nominal_deg"] = 20.0
+    return design_from_mapping(raw)
+
+
+DIRECT = direct_bucket_design()
+
+
 def fk(design, q):
     """Complex-number forward kinematics: A, C, D, N and the centres of mass G2..G4, each (N,) complex."""
     q = np.atleast_2d(q)
@@ -68,9 +84,10 @@ def cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def random_states(n, seed=1):
+def random_states(n, seed=1, design=None):
     rng = np.random.default_rng(seed)
-    q = RANGES[:, 0] + rng.random((n, 3)) * (RANGES[:, 1] - RANGES[:, 0])
+    ranges = RANGES if design is None else joint_ranges(design)
+    q = ranges[:, 0] + rng.random((n, 3)) * (ranges[:, 1] - ranges[:, 0])
     return q, rng.normal(0, 0.8, (n, 3)), rng.normal(0, 3.0, (n, 3)), rng.normal(0, 3000.0, (n, 2)), rng.normal(0, 2000.0, (n, 2))
 
 
@@ -121,6 +138,19 @@ def test_digging_force_matches_virtual_work(kind, overrides):
                                        else design.relief.holding_pressure_pa, rel=1e-12)
 
 
+@pytest.mark.parametrize("kind", ["bucket", "arm"])
+def test_digging_force_with_weights_holds_the_weighted_statics(kind):
+    q, *_ = random_states(8, seed=5)
+    dig = sp.digging_force(DESIGN, q, kind, with_weight=True)
+    pf = sp.pin_forces(DESIGN, q, tip_force_n=dig.soil_force_n)  # at rest, weights included
+    np.testing.assert_allclose(pf.cylinder_force_n, dig.cylinder_force_n, rtol=1e-9, atol=1e-6)
+    working, holding = sp.pressures(DESIGN)
+    for i in range(len(q)):
+        c = dig.limiting[i]
+        assert abs(dig.pressure_pa[i, c]) == pytest.approx(working if JOINTS[c] == kind else holding, rel=1e-9)
+        assert np.all(np.abs(dig.pressure_pa[i]) <= max(working, holding) * (1 + 1e-12))
+
+
 def test_digging_acting_cylinder_pushes_on_its_digging_stroke():
     # with high holding pressure only the acting cylinder limits; this design digs by extending (EEE)
     design = load_design(None, ["relief.holding_pressure_mpa=35", "valves.max_pressure_mpa=35"])
@@ -155,15 +185,16 @@ def test_arm_digging_bucket_tip_in_line_with_arm():
 # ----------------------------------------------------------------------------- pin loads
 
 
+@pytest.mark.parametrize("design", [DESIGN, DIRECT], ids=["four-bar", "direct"])
 @pytest.mark.parametrize("gravity", [None, 0.0])
-def test_pin_loads_free_body_balance(gravity):
-    q, qd, qdd, tip, wd = random_states(40)
-    pf = sp.pin_forces(DESIGN, q, qd, qdd, tip, wd, gravity_m_s2=gravity)
-    g = DESIGN.gravity_m_s2 if gravity is None else gravity
-    acc, alpha = accelerations(DESIGN, q, qd, qdd)
-    z = fk(DESIGN, q)
+def test_pin_loads_free_body_balance(gravity, design):
+    q, qd, qdd, tip, wd = random_states(40, design=design)
+    pf = sp.pin_forces(design, q, qd, qdd, tip, wd, gravity_m_s2=gravity)
+    g = design.gravity_m_s2 if gravity is None else gravity
+    acc, alpha = accelerations(design, q, qd, qdd)
+    z = fk(design, q)
     for k, body in enumerate(JOINTS):
-        link = list(DESIGN.links)[k]
+        link = list(design.links)[k]
         gk = vec(z[f"G{k + 2}"])
         total = sum(f for _, f in pf.on_body[body])
         scale = max(np.abs(f).max() for _, f in pf.on_body[body])
@@ -175,6 +206,8 @@ def test_pin_loads_free_body_balance(gravity):
     # the points used are the true pins
     for name in ("C", "D", "N"):
         np.testing.assert_allclose(pf.points[name], vec(z[name]), atol=1e-12)
+    if design.linkage is None:
+        return
     # four-bar joint K: cylinder rod, side link and coupler balance (massless pin)
     k = pf.points["K"]
     u = (k - pf.points["bucket_barrel"]) / np.linalg.norm(k - pf.points["bucket_barrel"], axis=1)[:, None]
@@ -204,23 +237,25 @@ def newton_euler(design, q, qd, qdd, tip, wd, g):
     return (f2, f3, f4), np.stack([t2, t3, t4], axis=1)
 
 
-def test_pin_loads_against_newton_euler_joint_reactions():
-    q, qd, qdd, tip, wd = random_states(30, seed=7)
-    pf = sp.pin_forces(DESIGN, q, qd, qdd, tip, wd)
-    (f2, f3, f4), tau = newton_euler(DESIGN, q, qd, qdd, tip, wd, DESIGN.gravity_m_s2)
+@pytest.mark.parametrize("design", [DESIGN, DIRECT], ids=["four-bar", "direct"])
+def test_pin_loads_against_newton_euler_joint_reactions(design):
+    q, qd, qdd, tip, wd = random_states(30, seed=7, design=design)
+    pf = sp.pin_forces(design, q, qd, qdd, tip, wd)
+    (f2, f3, f4), tau = newton_euler(design, q, qd, qdd, tip, wd, design.gravity_m_s2)
+    bucket_drive = "G" if design.linkage is not None else "bucket_rod"  # where the bucket cylinder acts on the bucket
     on = {b: dict(pf.on_body[b]) for b in JOINTS}
     scale = np.abs(f2).max()
     # base on boom: pin A plus the boom cylinder's rod pin (the boom cylinder stands on the base)
     np.testing.assert_allclose(on["boom"]["A"] + on["boom"]["boom_rod"], f2, atol=1e-9 * scale)
     # boom on arm: pin C plus the arm cylinder's rod pin on the arm
     np.testing.assert_allclose(on["arm"]["C"] + on["arm"]["arm_rod"], f3, atol=1e-9 * scale)
-    # arm on bucket: pin D plus the coupler at G
-    np.testing.assert_allclose(on["bucket"]["D"] + on["bucket"]["G"], f4, atol=1e-9 * scale)
+    # arm on bucket: pin D plus the coupler at G (or the bucket cylinder's rod pin)
+    np.testing.assert_allclose(on["bucket"]["D"] + on["bucket"][bucket_drive], f4, atol=1e-9 * scale)
     # the joint torques are the cylinders' moments: boom cylinder about A, arm cylinder about C, coupler about D
     np.testing.assert_allclose(cross(pf.points["boom_rod"], on["boom"]["boom_rod"]), tau[:, 0], atol=1e-9 * np.abs(tau).max())
     np.testing.assert_allclose(cross(pf.points["arm_rod"] - pf.points["C"], on["arm"]["arm_rod"]), tau[:, 1],
                                atol=1e-9 * np.abs(tau).max())
-    np.testing.assert_allclose(cross(pf.points["G"] - pf.points["D"], on["bucket"]["G"]), tau[:, 2],
+    np.testing.assert_allclose(cross(pf.points[bucket_drive] - pf.points["D"], on["bucket"][bucket_drive]), tau[:, 2],
                                atol=1e-9 * np.abs(tau).max())
 
 
