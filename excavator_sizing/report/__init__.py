@@ -9,6 +9,7 @@ and re-exports the public API; the parts live in
 - :mod:`.data`: :class:`ReportData`, gathered from the sizing once;
 - :mod:`.figures`: one drawing function per thesis figure, ``PLOTS`` and ``SIMULATION_PLOTS``;
 - :mod:`.markdown`: ``summary.json`` and ``summary.md``;
+- :mod:`.specs_figures`: the spec-sheet section (issue 9): its CSVs and its three plots;
 - :mod:`.workers`: the drawing pool and the background simulation process.
 
 The report only formats and draws: every number comes from :mod:`excavator_sizing.sizing`
@@ -28,6 +29,9 @@ The folder is a contract (spreadsheets and scripts read it)::
       flags.csv                      one row per flag raised by the sizing
       thesis_comparison.csv          quantity, unit, thesis, tool, relative_difference, reason
       soil.csv                       N-factors against the slip angle
+      lift_capacity.csv              ISO 10567 lift capacity per bucket-pin position (spec sheet; with [machine])
+      pin_loads.csv                  peak force per pin over every load case, minimum pin diameter (spec sheet)
+      digging_force_curves.csv       ISO 6015 bucket and arm digging force over the joint ranges (spec sheet)
       timeseries/<load>-<CASE>.csv   one row per time sample (columns: TIMESERIES_COLUMNS, then extras)
       plots/*.png                    one figure per thesis figure (PLOTS), and the arm in several poses
 
