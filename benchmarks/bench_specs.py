@@ -12,11 +12,25 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
+import subprocess
 import sys
 import time
 
-from bench_cli import console_script, wall
+from bench_cli import console_script
+
+def wall(cmd, env):
+    """Wall time and CPU time (user + system of the child) of one run [s]; CPU time is less
+    sensitive to other load on a shared machine."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    dt = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr.decode(errors='replace')}")
+    return dt, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 RATIO_TARGET = 1.5
 
@@ -31,17 +45,24 @@ def main(argv=None) -> int:
             "excavator-size specs --format json": [exe, "specs", "--format", "json"],
             "excavator-size check --quiet": [exe, "check", "--quiet"]}
     for cmd in cmds.values():  # warm the file cache and __pycache__
-        wall(cmd, env, ok=(0, 1))
+        wall(cmd, env)
     times = {k: [] for k in cmds}
+    cpu = {k: [] for k in cmds}
     for _ in range(args.repeat):
         for k, cmd in cmds.items():
-            times[k].append(wall(cmd, env, ok=(0, 1)))
+            w, c = wall(cmd, env)
+            times[k].append(w)
+            cpu[k].append(c)
     floor = statistics.median(times["import numpy, scipy.optimize"])
+    floor_cpu = statistics.median(cpu["import numpy, scipy.optimize"])
     for k, ts in times.items():
-        m = statistics.median(ts)
-        print(f"{k:38s}: median {m*1e3:7.1f} ms (min {min(ts)*1e3:.1f}, max {max(ts)*1e3:.1f}); {m/floor:.2f}x the floor")
-    ratio = statistics.median(times["excavator-size specs --format json"]) / floor
-    print(f"specs / import floor: {ratio:.2f}x (target < {RATIO_TARGET}x: {'met' if ratio < RATIO_TARGET else 'NOT met'})")
+        m, c = statistics.median(ts), statistics.median(cpu[k])
+        print(f"{k:38s}: wall median {m*1e3:7.1f} ms (min {min(ts)*1e3:.1f}, max {max(ts)*1e3:.1f}), {m/floor:.2f}x; "
+              f"cpu median {c*1e3:7.1f} ms, {c/floor_cpu:.2f}x")
+    for label, series, base in (("wall", times, floor), ("cpu", cpu, floor_cpu)):
+        ratio = statistics.median(series["excavator-size specs --format json"]) / base
+        print(f"specs / import floor ({label}): {ratio:.2f}x (target < {RATIO_TARGET}x: "
+              f"{'met' if ratio < RATIO_TARGET else 'NOT met'})")
 
     from excavator_sizing import specs as sp
     from excavator_sizing.design import load_design
