@@ -631,9 +631,21 @@ def pin_load_peaks(design: Design, curves=None, lift=None) -> list[dict]:
     """Peak force at every pin over :func:`load_cases`: magnitude [N], direction [deg from base x,
     counter-clockwise], the case, time or pose where it occurs, and the minimum pin diameter [m]
     from ``pins.allowable_shear_stress_mpa`` (None without a [pins] table)."""
-    peaks: dict[str, dict] = {}
+    groups: dict = {}  # gravity -> lists of arrays; one vectorised pin_forces call per group
     for label, q, qd, qdd, tip, wd, time_s, gravity in load_cases(design, curves, lift):
-        pf = pin_forces(design, q, qd, qdd, tip, wd, gravity_m_s2=gravity)
+        n = len(q)
+        g = groups.setdefault(gravity, {"q": [], "qd": [], "qdd": [], "tip": [], "wd": [], "t": [], "label": []})
+        g["q"].append(q), g["qd"].append(qd), g["qdd"].append(qdd)
+        g["tip"].append(np.zeros((n, 2)) if tip is None else tip)
+        g["wd"].append(np.zeros((n, 2)) if wd is None else wd)
+        g["t"].append(np.full(n, np.nan) if time_s is None else time_s)
+        g["label"] += [label] * n
+    peaks: dict[str, dict] = {}
+    for gravity, g in groups.items():
+        q = np.concatenate(g["q"])
+        time_s = np.concatenate(g["t"])
+        pf = pin_forces(design, q, np.concatenate(g["qd"]), np.concatenate(g["qdd"]), np.concatenate(g["tip"]),
+                        np.concatenate(g["wd"]), gravity_m_s2=gravity)
         for name, f in pf.pin.items():
             mag = np.hypot(f[:, 0], f[:, 1])
             k = int(np.argmax(mag))
@@ -643,8 +655,8 @@ def pin_load_peaks(design: Design, curves=None, lift=None) -> list[dict]:
                         design.cylinders.bucket.rod_pin.body, design.cylinders.bucket.barrel_pin.body):
                     text = "four-bar joint K: bucket cylinder rod end, side link and coupler (the largest of the three)"
                 peaks[name] = {"pin": name, "description": text, "peak_force_N": float(mag[k]),
-                               "direction_deg": float(np.degrees(np.arctan2(f[k, 1], f[k, 0]))), "case": label,
-                               "time_s": None if time_s is None else float(time_s[k]),
+                               "direction_deg": float(np.degrees(np.arctan2(f[k, 1], f[k, 0]))), "case": g["label"][k],
+                               "time_s": None if np.isnan(time_s[k]) else float(time_s[k]),
                                "boom_deg": float(np.degrees(q[k, 0])), "arm_deg": float(np.degrees(q[k, 1])),
                                "bucket_deg": float(np.degrees(q[k, 2]))}
     out = [peaks[n] for n in PIN_NAMES if n in peaks]
