@@ -777,7 +777,8 @@ def specs(design_path, pose, fmt, sets, quiet):
                    "min_diameter_mm": None if r["min_diameter_m"] is None else r["min_diameter_m"] * 1e3}
                   for r in sheet["pin_loads"]],
                  "Peak pin loads over the motion, ISO 6015 and lift cases (direction from base x, counter-clockwise; "
-                 "minimum diameter in shear at pins.allowable_shear_stress_mpa)")
+                 + ("minimum diameter in shear at pins.allowable_shear_stress_mpa)" if sheet["pin_allowable_shear_stress_Pa"]
+                    else "no [pins] table: no minimum diameter)"))
 
 
 # ----------------------------------------------------------------------------- trajectory

@@ -232,6 +232,17 @@ def test_spec_sheet_section_agrees_with_the_specs_command(generated, design, cap
         assert f"(plots/{p[0]})" in md
 
 
+def test_design_without_machine_table_leaves_the_spec_sheet_out(tmp_path, design, sized, small_plots):
+    import dataclasses
+
+    bare = dataclasses.replace(design, machine=None)
+    out = report.write_report(bare, sized, tmp_path / "bare")
+    assert not any((out / f).exists() for f in specs_figures.SPECS_FILES)
+    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert s["specs"] == {"included": False, "note": "no [machine] table (machine.boom_foot_height_mm) in the design"}
+    assert "machine.boom_foot_height_mm" in (out / "summary.md").read_text(encoding="utf-8")
+
+
 # ----------------------------------------------------------------------------- committed report
 
 
