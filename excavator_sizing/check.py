@@ -13,7 +13,7 @@ Limit ids (``<j>`` in boom, arm, bucket):
 ``pump_flow``              peak pump flow <= the pump's rating
 ``<j>_valve_flow``         peak flow on the valve's supply or return path <= the valve rating
 ``<j>_cylinder_pressure``  peak pressure of the driving loads <= p_s (Eqs 6.23-6.29)
-``<j>_holding_pressure``   ratio x peak pressure of the held loads <= the port relief
+``<j>_holding_pressure``   ratio x peak pressure of the held loads <= the port relief (relief.holding_pressure)
 ``<j>_load_holding``       counterbalance setting >= what an overrun the plain valve cannot meter needs
 ``<j>_valve_port``         port area the demand needs <= the design's port area (Eq 6.33 / two edges)
 ``<j>_rod_buckling``       Euler factor of the rod >= the safety factor
@@ -178,7 +178,7 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
 
     cd, rho, margin = design.valves.discharge_coefficient, design.fluid.density_kg_m3, design.sizing.valve_flow_margin
     port_area = math.pi * design.valves.port_radius_m ** 2
-    relief = design.valves.max_pressure_pa
+    relief = design.relief.holding_pressure_pa  # the port relief (ISO 6015's holding pressure too)
     ratio = design.sizing.counterbalance_ratio
     p_held_limit = held_pressure_limit_pa(design)
     for i, j in enumerate(JOINTS):
@@ -230,8 +230,11 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
             d = bore_for_forces_m(np.max(np.maximum(fh, 0.0)), np.max(np.maximum(-fh, 0.0)), cyl.rod_m, p_held_limit, rule)
             _attach(row, [(rm.remedy(f"cylinders.{j}.bore_mm", d * 1e3, f"cylinders.{j}.bore_mm = {rm.round_up(d * 1e3):g}"),
                            rm.relative_change(d, cyl.bore_m)),
-                          (rm.remedy("valves.max_pressure_mpa", ratio * p_held / 1e6,
-                                     f"valves.max_pressure_mpa = {rm.round_up(ratio * p_held / 1e6):g} (port relief)"),
+                          (rm.remedy("relief.holding_pressure_mpa", ratio * p_held / 1e6,
+                                     f"relief.holding_pressure_mpa = {rm.round_up(ratio * p_held / 1e6):g} (port relief; "
+                                     "valves rated for it)") if ratio * p_held <= design.valves.max_pressure_pa else
+                           rm.remedy("relief.holding_pressure_mpa", None, "a port relief above the valve's rating "
+                                     "valves.max_pressure_mpa: a bigger bore instead"),
                            rm.relative_change(ratio * p_held, relief))])
         limits.append(row)
 

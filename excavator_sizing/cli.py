@@ -743,6 +743,64 @@ def soil(design_path, curve, fmt, sets, quiet):
     _emit(rows, fmt, f"Soil model of {design.name}", json_obj={"design": design.name, "model": s.model, **sf})
 
 
+# ----------------------------------------------------------------------------- specs
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size specs
+  excavator-size specs --pose square              # ISO 6015 test pose: every cylinder at 90 deg to its lever
+  excavator-size specs --pose 10,-90,60 --format json
+  excavator-size specs --set relief.working_pressure_mpa=16 --format csv
+""")
+@_design_option
+@click.option("--pose", "pose", metavar="POSE", default=None,
+              help="Also evaluate the ISO 6015 digging forces at one pose: 'nominal', 'square' (each cylinder "
+                   "at 90 deg to its lever) or BOOM,ARM,BUCKET joint angles in degrees.")
+@click.option("--format", "-f", "fmt", type=click.Choice(("text", "table", "csv", "json")), default="text",
+              show_default=True, help="text (= table): rich tables; csv: the summary figures; json: everything.")
+@_common_options
+def specs(design_path, pose, fmt, sets, quiet):
+    """Spec-sheet figures: ISO 6015 digging forces, ISO 7135 working range, ISO 10567 lift capacity, pin loads."""
+    from . import specs as sp
+
+    design = _load(design_path, sets)
+    sp.boom_foot_height_m(design)
+    q, pose_name = sp.pose_from_text(design, pose)
+    sheet = sp.spec_sheet(design, q, pose_name)
+    if fmt == "json":
+        click.echo(json.dumps(_plain(sheet), indent=2, allow_nan=False))
+        return
+    rows = sp.summary_rows(sheet)
+    if fmt == "csv":
+        _write_csv(rows, ("key", "quantity", "value", "unit"))
+        return
+    shown = {"Pa": ("MPa", 1e-6), "N": ("kN", 1e-3)}
+    _print_table([{"quantity": r["quantity"], "unit": shown.get(r["unit"], (r["unit"], 1.0))[0],
+                   "value": r["value"] * shown[r["unit"]][1] if r["unit"] in shown and r["value"] is not None else r["value"]}
+                  for r in rows], f"Spec sheet of {design.name} (design bores)",
+                 columns=("quantity", "value", "unit"), note=f"Conventions: {sheet['convention']}.")
+    dig = []
+    for label, d in [("bucket, max over its range", sheet["bucket_digging"]), ("arm, max over its range (tip on the line C-D)", sheet["arm_digging"])] + (
+            [(f"bucket at pose {sheet['pose']['name']}", sheet["pose"]["bucket"]),
+             (f"arm at pose {sheet['pose']['name']}", sheet["pose"]["arm"])] if sheet["pose"] else []):
+        dig.append({"ISO 6015 force": label, "force_N": d["force_N"], "limited_by": d["limiting_cylinder"],
+                    **{f"{j}_deg": d["angles_deg"][j] for j in JOINTS},
+                    **{f"{j}_pressure_Pa": d["pressures_Pa"][j] for j in JOINTS}})
+    _print_table(dig, "ISO 6015 digging forces (pressures per cylinder: + piston side, - rod side)")
+    _print_table([{k: v for k, v in r.items() if k != "tipping_load_N" or sheet["lift_capacity"][0]["tipping_load_N"] is not None}
+                  for r in sheet["lift_capacity"]],
+                 f"ISO 10567 lift capacity at the bucket pin (grid {sheet['lift_grid_spacing_m']:g} m; rated = 87 % of "
+                 "the hydraulic limit, tipping 75 % where given)")
+    _print_table([{**{k: v for k, v in r.items() if k not in ("description", "min_diameter_m")},
+                   "min_diameter_mm": None if r["min_diameter_m"] is None else r["min_diameter_m"] * 1e3}
+                  for r in sheet["pin_loads"]],
+                 "Peak pin loads over the motion, ISO 6015 and lift cases (direction from base x, counter-clockwise; "
+                 + ("minimum diameter in shear at pins.allowable_shear_stress_mpa)" if sheet["pin_allowable_shear_stress_Pa"]
+                    else "no [pins] table: no minimum diameter)"))
+
+
 # ----------------------------------------------------------------------------- trajectory
 
 

@@ -901,10 +901,11 @@ def held_pressure_limit_pa(design: Design) -> float:
 
     Holding loads (valve shut) and overrunning ones (metered out, or held by a counterbalance
     valve) are carried by trapped oil, not by the pump: the limit is the port relief
-    (``valves.max_pressure_mpa``), with room for a counterbalance setting ``ratio`` times the
-    load-induced pressure.
+    (``relief.holding_pressure_mpa``, default the valve's rated ``valves.max_pressure_mpa``; the
+    same pressure ISO 6015 caps the holding cylinders at), with room for a counterbalance setting
+    ``ratio`` times the load-induced pressure.
     """
-    return design.valves.max_pressure_pa / design.sizing.counterbalance_ratio
+    return design.relief.holding_pressure_pa / design.sizing.counterbalance_ratio
 
 
 def port_demand(column, supply_pressure_pa, vapour_pressure_pa) -> dict:

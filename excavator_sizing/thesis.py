@@ -35,7 +35,7 @@ def _bore_reason(design: Design, c: dict) -> str:
     lo_hi = np.degrees(np.asarray(design.ranges_rad))[JOINTS.index(c["cylinder"])]
     parts = [f"set by the {c['critical_load']} {c['critical_case']} case's {c['sized_by']} load"]
     if c["sized_by"] == "held":
-        parts.append("a held load (overrunning, or at rest) at the valve rating valves.max_pressure_mpa over the counterbalance ratio")
+        parts.append("a held load (overrunning, or at rest) at the port relief relief.holding_pressure_mpa over the counterbalance ratio")
     parts.append(f"joint range {lo_hi[0]:.1f} to {lo_hi[1]:.1f} deg from the stroke and the "
                  f"{math.degrees(design.joints.min_transmission_angle_rad):g} deg transmission-angle floor (the thesis's "
                  "ranges are in lost figures)")

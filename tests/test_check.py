@@ -100,7 +100,7 @@ def test_remedies_of_the_bundled_design():
     (["cylinders.boom.bore_mm=50.8"], ["boom_cylinder_pressure"], ("cylinders.boom.bore_mm",)),
     (["cylinders.arm.rod_mm=20"], ["arm_rod_buckling"], ("cylinders.arm.rod_mm",)),
     (["valves.port_diameter_mm=1"], ["boom_valve_port", "arm_valve_port", "bucket_valve_port"], ("valves.port_diameter_mm",)),
-    (["valves.max_pressure_mpa=20"], ["arm_holding_pressure"], ("cylinders.arm.bore_mm", "valves.max_pressure_mpa")),
+    (["relief.holding_pressure_mpa=20"], ["arm_holding_pressure"], ("cylinders.arm.bore_mm", "relief.holding_pressure_mpa")),
 ], ids=["small-engine", "small-pump", "small-valve-rating", "small-bucket-bore", "small-boom-bore", "thin-rod",
         "small-port", "held-load-above-relief"])
 def test_remedies_of_designs_made_to_fail(sets, limit_ids, must_offer):

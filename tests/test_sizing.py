@@ -12,7 +12,7 @@ Every number the library returns is checked against a reference computed HERE, i
 * bores: the closed form of Eq 6.29 (the peak of max(push / A_p, pull / A_a) is monotone in D, so
   D = max(sqrt(4 push / (pi p)), sqrt(4 pull / (pi p) + d^2)); full-area rule
   sqrt(4 max(push, pull) / (pi p))), on the driving peaks at p = p_s and on the held (holding and
-  overrunning) peaks at p = valves.max_pressure_mpa / sizing.counterbalance_ratio, the bore being the
+  overrunning) peaks at p = relief.holding_pressure_mpa / sizing.counterbalance_ratio, the bore being the
   larger; catalogues read from the CSV files with the csv module;
 * ports: the demand against (1 - m) C_d pi r^2 sqrt(2 dp / rho) evaluated here, dp = p_s - |F| / A
   over the driving samples for Eq 6.33, and dp = p_s - p_in with p_in from my hand-derived two-edge
@@ -178,7 +178,9 @@ def my_peak_pressure(f, d, rod, rule):
 
 # load classes, held-load limit, two-edge valve (issue 8), rebuilt here from their definitions
 HOLDING_SPEED = RAW["sizing"]["holding_speed_mm_s"] * 1e-3  # [m/s]
-P_HELD = RAW["valves"]["max_pressure_mpa"] * 1e6 / RAW["sizing"]["counterbalance_ratio"]  # relief / ratio [Pa]
+# the port relief: relief.holding_pressure_mpa, whose default is the valve's rating valves.max_pressure_mpa
+P_HELD = (RAW.get("relief", {}).get("holding_pressure_mpa", RAW["valves"]["max_pressure_mpa"]) * 1e6
+          / RAW["sizing"]["counterbalance_ratio"])  # relief / ratio [Pa]
 VAPOUR = RAW["fluid"]["vapour_pressure_kpa"] * 1e3  # gauge [Pa]
 
 
@@ -797,7 +799,8 @@ def test_check_design_passes_a_generous_design_with_values_i_recompute():
     rows = {r["id"]: r for r in chk.limits}
     # recompute the values the gate compares, with the design's own bores
     ps, eta = design.pump.supply_pressure_pa, design.pump.efficiency
-    ratio, relief = design.sizing.counterbalance_ratio, design.valves.max_pressure_pa
+    ratio = design.sizing.counterbalance_ratio
+    relief = RAW.get("relief", {}).get("holding_pressure_mpa", RAW["valves"]["max_pressure_mpa"]) * 1e6
     keys = sz.sized_cases(design)
     ms = {k: sz.case_motion(design, k[1], k[0]) for k in keys}
     pump_power, total_flow = 0.0, 0.0
