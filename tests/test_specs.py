@@ -36,6 +36,7 @@ def direct_bucket_design():
     del raw["linkage"]
     raw["cylinders"]["bucket"]["rod_pin"] = {"body": "bucket", "x_mm": -60.0, "y_mm": 110.0}
     raw["joints"]["bucket"]["nominal_deg"] = 20.0
+    raw["joints"]["min_transmission_angle_deg"] = 30.0  # this test-only pin layout has no 40 deg range
     return design_from_mapping(raw)
 
 
@@ -268,10 +269,14 @@ def test_pin_load_peaks_cover_every_pin_and_diameter_meets_allowable_stress():
         tau = 4 * r["peak_force_N"] / (DESIGN.pins.shear_planes * math.pi * r["min_diameter_m"] ** 2)
         assert tau == pytest.approx(DESIGN.pins.allowable_shear_stress_pa, rel=1e-12)
         assert -180.0 <= r["direction_deg"] <= 180.0
-    # a cylinder's two pins carry the same force, opposite in direction
+    # a cylinder's two pins carry the same force, opposite in direction; the bucket cylinder's rod end
+    # is the four-bar joint K, which reports the largest of its three members (cylinder, side link, coupler)
     by = {r["pin"]: r for r in rows}
-    for j in JOINTS:
+    for j in ("boom", "arm"):
         assert by[f"{j}_rod"]["peak_force_N"] == pytest.approx(by[f"{j}_barrel"]["peak_force_N"], rel=1e-12)
+    assert by["bucket_rod"]["peak_force_N"] >= by["bucket_barrel"]["peak_force_N"] * (1 - 1e-12)
+    assert by["bucket_rod"]["peak_force_N"] == pytest.approx(max(by["bucket_barrel"]["peak_force_N"], by["L"]["peak_force_N"],
+                                                                 by["G"]["peak_force_N"]), rel=1e-12)
 
 
 def test_pin_loads_split_between_parallel_cylinders():
@@ -423,12 +428,14 @@ def test_specs_without_machine_table_names_the_key(tmp_path, capsys):
     assert "machine.boom_foot_height_mm" in err and err.count("\n") == 1
 
 
-def test_relief_defaults_to_supply_pressure(tmp_path):
+def test_relief_defaults_to_supply_pressure_and_the_port_relief_to_the_valve_rating(tmp_path):
+    """No [relief]: the main relief is the supply pressure; the port relief the valve's rated pressure (the
+    relief the simulation uses, and the sizing's ceiling for held loads)."""
     text = REFERENCE_DESIGN.read_text()
     path = tmp_path / "no-relief.toml"
     path.write_text(text[:text.index("[relief]")] + text[text.index("[pins]"):])
-    d = load_design(path, ["pump.supply_pressure_mpa=13"])
-    assert sp.pressures(d) == (13e6, 13e6)
+    d = load_design(path, ["pump.supply_pressure_mpa=13", "valves.max_pressure_mpa=30"])
+    assert sp.pressures(d) == (13e6, 30e6)
 
 
 @pytest.mark.parametrize("pose", ["7", "a,b,c", "10,-200,0", "nan,-90,0"])
