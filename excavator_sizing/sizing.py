@@ -358,6 +358,12 @@ def design_rods(design: Design) -> np.ndarray:
     return np.array([c.rod_m for c in design.cylinders])
 
 
+def cylinder_counts(design: Design) -> np.ndarray:
+    """Cylinders in parallel on each function (``cylinders.<j>.count``): each carries 1 / count of the
+    function's force, and the function's valve passes count x one cylinder's flow."""
+    return np.array([float(c.count) for c in design.cylinders])
+
+
 def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str | None = None) -> dict:
     """The report's time-series columns for one case, SI units in the names.
 
@@ -370,12 +376,13 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
     rods = design_rods(design)
     rule = design.sizing.pressure_area_rule if area_rule is None else area_rule
     ps = design.pump.supply_pressure_pa
-    force = motion.force_n
+    counts = cylinder_counts(design)
+    force = motion.force_n / counts  # per cylinder
     dp = pressure_drops_pa(force, bores, rods, rule)
     dp_full = pressure_drops_pa(force, bores, rods, "full")
     jp = pw.joint_powers_w(motion.torque_nm, motion.qd)
     vel = motion.piston_velocity_m_s
-    flow = cylinder_flows_m3_s(vel, bores, rods, rule)
+    flow = cylinder_flows_m3_s(vel, bores, rods, rule) * counts  # through the function's valve
     total_flow = np.abs(flow).sum(axis=1)
     cls = load_classes(force, vel, design.sizing.holding_speed_m_s)
     cols: dict[str, np.ndarray] = {"time_s": motion.time_s}
@@ -399,7 +406,7 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
     per_joint("{j}_pressure_drop_Pa", dp)
     per_joint("{j}_valve_drop_Pa", valve_drops_pa(ps, dp))
     per_joint("{j}_flow_m3_s", flow)
-    per_joint("{j}_return_flow_m3_s", return_flows_m3_s(vel, bores, rods, rule))
+    per_joint("{j}_return_flow_m3_s", return_flows_m3_s(vel, bores, rods, rule) * counts)
     cols["total_flow_m3_s"] = total_flow
     cols["pump_power_W"] = pw.pump_shaft_power_w(ps, total_flow, design.pump.efficiency)
     per_joint("{j}_pressure_drop_full_area_Pa", dp_full)
@@ -413,7 +420,7 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
     per_joint("{j}_meter_in_pressure_Pa", p_in)
     per_joint("{j}_meter_out_pressure_Pa", p_out)
     per_joint("{j}_meter_in_drop_Pa", ps - p_in)
-    per_joint("{j}_inlet_flow_m3_s", cylinder_flows_m3_s(vel, bores, rods, "working"))
+    per_joint("{j}_inlet_flow_m3_s", cylinder_flows_m3_s(vel, bores, rods, "working") * counts)
     return cols
 
 
@@ -506,7 +513,8 @@ def _power_shapes(design: Design):
 def power_model(design: Design, bores_m, area_rule: str, convention: str | None = None) -> PowerModel:
     """Build the :class:`PowerModel` of the sizing envelope at T = 1 s for given bores [m]."""
     st, dy, so, sp, qd1, vel1 = _power_shapes(design)
-    flow1 = np.abs(cylinder_flows_m3_s(vel1, np.asarray(bores_m, float), design_rods(design), area_rule)).sum(axis=2)
+    flow1 = np.abs(cylinder_flows_m3_s(vel1, np.asarray(bores_m, float), design_rods(design), area_rule)
+                   * cylinder_counts(design)).sum(axis=2)
     return PowerModel(st, dy, so, sp, qd1, flow1, design.pump.supply_pressure_pa, design.pump.efficiency,
                       design.soil.engagement_speed_m_s,
                       design.sizing.mechanical_power_convention if convention is None else convention)
@@ -725,7 +733,7 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
         cyl = getattr(design.cylinders, j)
         per_key = {}
         for k in envelope:
-            f, v = motions[k].force_n[:, i], motions[k].piston_velocity_m_s[:, i]
+            f, v = motions[k].force_n[:, i] / cyl.count, motions[k].piston_velocity_m_s[:, i]  # per cylinder
             cls = load_classes(f, v, holding)
             per_key[k] = (f, np.where(cls == DRIVING, f, 0.0), np.where(cls != DRIVING, f, 0.0))
         f_all = np.concatenate([a for a, _, _ in per_key.values()])

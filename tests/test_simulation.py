@@ -897,3 +897,10 @@ def test_simulation_soil_law_is_the_sizing_law(overrides):
                                                 phi4, v[None, :], s.engagement_speed_m_s)[0]
         got = model.tip_force(phi4, v[0], v[1])
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * force)
+
+
+def test_parallel_cylinders_are_refused_by_the_simulation_with_the_key():
+    design = es.load_design(overrides=["cylinders.boom.count=2"])
+    with pytest.raises(DesignError) as info:
+        sim.simulate_excavator(design, None, t_end_s=0.1)
+    assert info.value.key == "cylinders.boom.count" and "\n" not in str(info.value)

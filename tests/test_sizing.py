@@ -1160,3 +1160,22 @@ def test_undersized_flag_judges_driving_loads_only():
             mine.add(j)
     assert res.cylinders[2]["sized_by"] == "held"
     assert {f["cylinder"] for f in res.flags if f["kind"] == "undersized"} == mine
+
+
+def test_parallel_cylinders_split_the_force_and_add_their_flows():
+    """cylinders.boom.count = 2: each boom cylinder carries half the function's force tau / r, so the
+    driving-load bore is 1/sqrt(2) of one cylinder's (Eq 6.29 closed form, push ~ D^2), and the boom valve
+    passes twice one cylinder's flow; the other functions do not change."""
+    one = load_design()
+    two = load_design(overrides=["cylinders.boom.count=2"])
+    m = sz.case_motion(one, "EEE", "digging")
+    c1, c2 = sz.timeseries(one, m), sz.timeseries(two, m)
+    f = m.torque_nm[:, 0] / m.jacobian_m_per_rad[:, 0]
+    np.testing.assert_allclose(c2["boom_cylinder_force_N"], f / 2, rtol=1e-15)
+    np.testing.assert_allclose(c2["boom_flow_m3_s"], 2 * c1["boom_flow_m3_s"], rtol=1e-15)
+    np.testing.assert_allclose(c2["arm_flow_m3_s"], c1["arm_flow_m3_s"], rtol=0)
+    r1, r2 = sz.size_design(one), sz.size_design(two)
+    assert r1.cylinders[0]["sized_by"] == r2.cylinders[0]["sized_by"] == "driving"
+    assert r2.cylinders[0]["optimal_bore_driving_mm"] == pytest.approx(r1.cylinders[0]["optimal_bore_driving_mm"] / math.sqrt(2),
+                                                                       rel=1e-12)
+    assert r2.cylinders[1]["optimal_bore_mm"] == r1.cylinders[1]["optimal_bore_mm"]

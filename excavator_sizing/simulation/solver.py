@@ -183,6 +183,11 @@ def simulate_excavator(
     -------
     ExcavatorSimulation
     """
+    for c in design.cylinders:
+        if c.count != 1:
+            raise DesignError(f"cylinders.{c.name}.count", f"is {c.count}: the coupled simulation models one cylinder per "
+                              "function (the sizing and specs split the load between parallel cylinders); give 1 to "
+                              "simulate, or leave the simulation out (report --no-simulation)")
     if scenario is None or isinstance(scenario, (str, bytes)) or hasattr(scenario, "__fspath__"):
         scenario = load_scenario(scenario)
     formulation = scenario.formulation if formulation is None else formulation
