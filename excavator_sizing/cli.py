@@ -222,36 +222,20 @@ def _write_csv(rows: list[dict], columns=None, stream=None):
         w.writerow([_cell_csv(r.get(c)) for c in columns])
 
 
-def _cell_text(v, column: str = "") -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return str(v)
-        if column.endswith("margin") or column == "relative_difference":
-            return f"{v:+.1%}"
-        a = abs(v)
-        if a != 0 and (a >= 1e6 or a < 1e-3):
-            return f"{v:.4g}"
-        return f"{v:,.0f}" if a >= 1e4 else f"{v:.4g}"
-    return str(v)
-
-
-SUFFIX_UNITS = (  # column suffix -> (display unit, factor) for tables; CSV and JSON stay in SI
-    ("_Nm", "N m", 1.0), ("_m3_s", "L/min", 6e4), ("_Pa", "MPa", 1e-6), ("_W", "kW", 1e-3), ("_N", "kN", 1e-3),
-    ("_mm", "mm", 1.0), ("_in", "in", 1.0), ("_rad_s2", "rad/s²", 1.0), ("_rad_s", "rad/s", 1.0), ("_rad", "rad", 1.0),
-    ("_m_s", "m/s", 1.0), ("_m_per_rad", "m/rad", 1.0), ("_m", "m", 1.0), ("_s", "s", 1.0),
-)
-
-
 def _pretty(column: str) -> tuple[str, float]:
     """A table header with its unit, and the factor from the SI column to the shown unit."""
-    for suffix, unit, factor in SUFFIX_UNITS:
-        if column.endswith(suffix):
-            return f"{column[: -len(suffix)].replace('_', ' ')} [{unit}]", factor
-    return column.replace("_", " "), 1.0
+    from .formatting import pretty_header
+
+    return pretty_header(column)
+
+
+def _column_cells(values, column: str) -> list[str]:
+    """One column of a text table: the shown unit's values in one format (margins in percent)."""
+    from .formatting import format_column, is_percent_header
+
+    _, factor = _pretty(column)
+    scaled = [v * factor if _is_number(v) else v for v in values]
+    return format_column(scaled, percent=is_percent_header(column))
 
 
 def _print_table(rows: list[dict], title: str, columns=None, note: str | None = None, transpose_by: str | None = None):
@@ -268,22 +252,18 @@ def _print_table(rows: list[dict], title: str, columns=None, note: str | None = 
         for c in columns:
             if c == transpose_by:
                 continue
-            header, factor = _pretty(c)
-            cells = []
-            for r in rows:
-                v = r.get(c)
-                cells.append(_cell_text(v * factor if _is_number(v) else v, c))
-            table.add_row(Text(header), *(Text(c) for c in cells))
+            header, _ = _pretty(c)
+            cells = _column_cells([r.get(c) for r in rows], c)
+            table.add_row(Text(header), *(Text(x) for x in cells))
     else:
-        factors = []
+        cells = []
         for c in columns:
-            header, factor = _pretty(c)
-            factors.append(factor)
+            header, _ = _pretty(c)
             numeric = any(_is_number(r.get(c)) for r in rows)
             table.add_column(Text(header), justify="right" if numeric else "left", overflow="fold")
-        for r in rows:
-            table.add_row(*(Text(_cell_text(r.get(c) * f if _is_number(r.get(c)) else r.get(c), c))
-                            for c, f in zip(columns, factors)))
+            cells.append(_column_cells([r.get(c) for r in rows], c))
+        for row in zip(*cells):
+            table.add_row(*(Text(x) for x in row))
     console = _console()
     console.print(table)
     if note:
@@ -508,14 +488,17 @@ Examples:
   excavator-size report                                  # -> reports/jkuat-backhoe/
   excavator-size report --design my-backhoe.toml --out out/my-backhoe
   excavator-size report --set duty.cycle_time_s=8 --out reports/fast-cycle --no-simulation
+  excavator-size report --timeseries none --out reports/small  # no timeseries/*.csv
 """)
 @_design_option
 @click.option("--out", "-o", "out", metavar="DIR", default=None,
               help="Report folder. Default: reports/<design-name>/ in the current folder.")
 @click.option("--simulation/--no-simulation", "simulate", default=True, show_default=True,
               help="Include the coupled hydraulic-mechanical simulation (thesis Chapter 7) when available.")
+@click.option("--timeseries", "timeseries", type=click.Choice(("full", "none")), default="full", show_default=True,
+              help="full: write timeseries/<load>-<CASE>.csv (one row per sample); none: leave them out.")
 @_common_options
-def report(design_path, out, simulate, sets, quiet):
+def report(design_path, out, simulate, timeseries, sets, quiet):
     """Write the whole analysis into a report folder (CSV tables, PNG plots, summary.json, summary.md).
 
     The folder is written atomically: into a temporary folder beside it, renamed into place when
@@ -541,7 +524,7 @@ def report(design_path, out, simulate, sets, quiet):
     try:
         with _progress(quiet) as progress:
             path, _, check_result, note = rp.generate(design, target, overrides=sets, progress=progress,
-                                                      simulate=simulate)
+                                                      simulate=simulate, timeseries=timeseries)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

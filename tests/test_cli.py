@@ -449,7 +449,11 @@ def test_console_script_interrupted_by_a_signal(tmp_path):
         marked = (out / "summary.json").read_bytes()
         p = subprocess.Popen([exe, "report", "--out", str(out)], env=env, stderr=subprocess.PIPE, text=True,
                              start_new_session=True, cwd=tmp_path)
-        time.sleep(1.2)
+        deadline = time.time() + 120  # mid-report: once the temporary folder exists (import time varies with load)
+        while time.time() < deadline and p.poll() is None and not any(
+                x.name.startswith(".tmp-r-") for x in tmp_path.iterdir()):
+            time.sleep(0.02)
+        time.sleep(0.3)
         os.killpg(p.pid, sig)
         err = p.communicate(timeout=60)[1]
         assert "Traceback" not in err, err

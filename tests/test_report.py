@@ -97,12 +97,20 @@ def test_timeseries_have_the_contract_columns_and_finite_values(generated, desig
             assert t[0] == 0.0 and np.all(np.diff(t) > 0)
 
 
-def test_timeseries_are_the_sizing_numbers_exactly(generated, sized):
-    """Full precision: every cell reads back to the very double the sizing computed."""
+def _rounded(values, digits):
+    """The values at ``digits`` significant digits, computed independently of the report code."""
+    return np.array([float(f"{v:.{digits}e}") for v in np.asarray(values, float)])
+
+
+def test_timeseries_are_the_sizing_numbers_at_six_significant_digits(generated, sized):
+    """Every cell is the sizing's double rounded to 6 significant digits (round-off of zero, below
+    1e-10 of the column's largest magnitude, written as 0)."""
     cols = sized.timeseries[("digging", design_case(sized))]
     df = pd.read_csv(generated / "timeseries" / f"digging-{design_case(sized)}.csv")
     for c in report.TIMESERIES_COLUMNS:
-        np.testing.assert_array_equal(df[c].to_numpy(), np.asarray(cols[c], float), err_msg=c)
+        exact = np.asarray(cols[c], float)
+        expected = np.where(np.abs(exact) < 1e-10 * np.max(np.abs(exact)), 0.0, _rounded(exact, 5))
+        np.testing.assert_array_equal(df[c].to_numpy(float), expected, err_msg=c)
 
 
 def design_case(sized):
@@ -111,35 +119,42 @@ def design_case(sized):
 
 def test_summary_tables_parse_with_the_required_columns(generated):
     sweep = pd.read_csv(generated / "sweep.csv")
-    assert len(sweep) == len(sizing.MOTION_CASES) * len(sizing.LOADS)
+    assert list(sweep.columns[:3]) == ["bores", "case", "load"]
+    assert len(sweep) == 2 * len(sizing.MOTION_CASES) * len(sizing.LOADS)
     for c in ("case", "load", "boom_peak_torque_Nm", "arm_peak_torque_Nm", "bucket_peak_torque_Nm",
               "peak_total_power_W", "peak_pump_power_W", "critical"):
         assert c in sweep.columns, c
     assert pd.api.types.is_bool_dtype(sweep["critical"])
-    assert set(sweep["case"]) == set(sizing.MOTION_CASES) and set(sweep["load"]) == set(sizing.LOADS)
-    assert sweep.groupby("load")["critical"].sum().to_dict() == {"digging": 1, "free": 1}
+    for bores, rows in sweep.groupby("bores"):
+        assert set(rows["case"]) == set(sizing.MOTION_CASES) and set(rows["load"]) == set(sizing.LOADS)
+        assert rows.groupby("load")["critical"].sum().to_dict() == {"digging": 1, "free": 1}, bores
+    assert set(sweep["bores"]) == {"design", "sized"}
 
     sz = pd.read_csv(generated / "sizing.csv")
-    assert list(sz["cylinder"]) == list(es.design.JOINTS)
+    assert list(sz["cylinder"]) == list(es.design.JOINTS) and set(sz["bores"]) == {"sized"}
     for c in ("peak_force_N", "optimal_bore_mm", "catalogue_bore_mm", "catalogue_bore_in", "optimal_port_radius_mm",
               "buckling_factor"):
         assert c in sz.columns and np.isfinite(sz[c]).all(), c
 
     pw = pd.read_csv(generated / "power.csv")
     assert set(pw["basis"]) == {"hydraulic", "mechanical"}
-    for c in ("peak_power_W", "engine_rated_W", "margin", "minimum_cycle_time_s"):
+    assert sorted(zip(pw["basis"], pw["bores"])) == sorted((b, s) for b in ("hydraulic", "mechanical")
+                                                           for s in ("design", "sized"))
+    for c in ("peak_power_W", "engine_rated_W", "minimum_cycle_time_s"):
         assert c in pw.columns and np.isfinite(pw[c]).all(), c
+    assert np.isfinite(pw.loc[pw["bores"] == "sized", "margin_percent"]).all()
 
     tc = pd.read_csv(generated / "thesis_comparison.csv")
-    assert list(tc.columns[:6]) == ["quantity", "unit", "thesis", "tool", "relative_difference", "reason"]
-    assert len(tc) >= 10 and np.isfinite(tc["thesis"]).all()
+    assert list(tc.columns[:7]) == ["quantity", "unit", "thesis", "tool", "bores", "relative_difference_percent", "reason"]
+    assert len(tc) >= 10 and np.isfinite(tc["thesis"]).all() and set(tc["bores"]) <= {"design", "sized"}
 
     soil = pd.read_csv(generated / "soil.csv")
     for c in ("beta_rad", "N_w", "N_c", "N_q"):
         assert c in soil.columns and np.isfinite(soil[c]).all(), c
 
     limits = pd.read_csv(generated / "limits.csv")
-    assert {"name", "value", "limit", "unit", "margin", "passed"} <= set(limits.columns)
+    assert {"bores", "name", "value", "limit", "unit", "margin_percent", "passed"} <= set(limits.columns)
+    assert set(limits["bores"]) == {"design"}
 
 
 def test_csv_files_are_plain_utf8_without_index_or_units(generated):
@@ -196,7 +211,10 @@ def test_summary_json(generated, design, sized):
     assert s["design"]["name"] == "jkuat-backhoe"
     assert s["assumptions"] == list(design.assumptions) and s["assumptions"]
     assert [c["cylinder"] for c in s["sizes"]] == list(es.design.JOINTS)
-    assert set(s["margins"]) == {row["name"] for row in check.limits}
+    assert set(s["margins_percent"]) == {row["id"] for row in check.limits}
+    for row in check.limits:
+        got = s["margins_percent"][row["id"]]
+        assert got is None if row["margin"] is None else got == pytest.approx(100 * row["margin"], rel=1e-12)
     assert isinstance(s["flags"], list)
     assert set(s["files"]) == _expected_files(design, has_simulation(generated)) - {report.MARKER}
 
@@ -251,12 +269,14 @@ def test_design_without_machine_table_leaves_the_spec_sheet_out(tmp_path, design
 
 
 def _compare_csv(committed: Path, fresh: Path):
-    """Same columns, shape and text; numbers within rtol 1e-9 (platform round-off), except the coupled
-    simulation, an adaptive stiff ODE solve (rtol 1e-6) whose step sequence amplifies round-off:
-    there 1e-5 of each column's range."""
+    """Same columns, shape and text; numbers within one unit of the last digit written (rtol 2e-8 for
+    the 9-digit tables, 2e-5 for the 6-digit sampled files: platform round-off can flip the last
+    digit), except the coupled simulation, an adaptive stiff ODE solve (rtol 1e-6) whose step
+    sequence amplifies round-off: there 1e-5 of each column's range."""
     a = pd.read_csv(committed)
     b = pd.read_csv(fresh)
     ode = committed.name == "simulation.csv"
+    sampled = committed.parent.name == "timeseries" or committed.name == "soil.csv"
     assert list(a.columns) == list(b.columns), f"{committed.name}: columns changed"
     assert a.shape == b.shape, f"{committed.name}: shape {a.shape} -> {b.shape}"
     for c in a.columns:
@@ -265,7 +285,7 @@ def _compare_csv(committed: Path, fresh: Path):
         if numeric(x) and numeric(y) and not pd.api.types.is_bool_dtype(x):
             xa, ya = x.to_numpy(float), y.to_numpy(float)
             scale = float(np.nanmax(np.abs(xa))) if xa.size and np.isfinite(xa).any() else 0.0
-            rtol, atol = (0.0, 1e-5 * scale + 1e-12) if ode else (1e-9, 1e-12)
+            rtol, atol = (0.0, 1e-5 * scale + 1e-12) if ode else (2e-5, 1e-10 * scale) if sampled else (2e-8, 1e-12)
             np.testing.assert_allclose(xa, ya, rtol=rtol, atol=atol, equal_nan=True, err_msg=f"{committed.name}:{c}")
         else:
             assert x.fillna("").astype(str).tolist() == y.fillna("").astype(str).tolist(), f"{committed.name}:{c}"
@@ -407,14 +427,18 @@ def test_simulation_failure_becomes_a_note(tmp_path, design, monkeypatch, small_
     assert "solver diverged" in (folder / "summary.md").read_text()
 
 
-def test_csv_cells_are_repr_exact():
-    values = [0.1, 1 / 3, -2.5e-17, 123456789.123, 0.0]
+def test_csv_numbers_carry_nine_significant_digits_without_float_noise():
+    values = [0.1, 1 / 3, -2.5e-17, 123456789.123, 0.0, 40.00000000000001, -0.0, 0.1 + 0.2]
     text = report.columns_to_csv({"x": np.array(values)})
-    assert [float(v) for v in text.split("\n")[1:-1]] == values
-    assert report.rows_to_csv([{"a": 1 / 3, "b": True, "c": None, "d": "x,y"}]) == 'a,b,c,d\n0.3333333333333333,true,,"x,y"\n'
+    cells = text.split("\n")[1:-1]
+    assert cells == ["0.1", "0.333333333", "0", "123456789", "0", "40", "0", "0.3"]
+    assert all(abs(float(c) - v) <= 5e-9 * abs(v) for c, v in zip(cells, values) if abs(v) > 1e-10 * 123456789.123)
+    assert report.rows_to_csv([{"a": 1 / 3, "b": True, "c": None, "d": "x,y", "e": -0.0, "f": 40.00000000000001}]) == \
+        'a,b,c,d,e,f\n0.333333333,true,,"x,y",0,40\n'
     nan_text = report.columns_to_csv({"x": np.array([1.0, math.nan])})
-    assert nan_text == "x\n1.0\n\n"
+    assert nan_text == "x\n1\n\n"
     assert report.columns_to_csv({"flag": np.array([0, 1])}) == "flag\n0\n1\n"
+    assert report.columns_to_csv({"x": np.array([1 / 3, 2e-7])}, digits=6) == "x\n0.333333\n2e-07\n"
 
 
 def test_importing_the_report_module_loads_neither_matplotlib_nor_pandas():
@@ -422,3 +446,94 @@ def test_importing_the_report_module_loads_neither_matplotlib_nor_pandas():
             "print(sorted(m for m in ('matplotlib', 'pandas') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "[]"
+
+
+# ----------------------------------------------------------------------------- one set of bores per output
+
+
+def test_every_row_table_names_its_bores(generated):
+    """Every CSV table has a `bores` column holding `design` or `sized`; the all-numeric sampled files
+    name theirs in summary.json."""
+    for name in ("sweep.csv", "sizing.csv", "power.csv", "limits.csv", "flags.csv", "thesis_comparison.csv"):
+        df = pd.read_csv(generated / name)
+        assert "bores" in df.columns, name
+        assert len(df) == 0 or set(df["bores"]) <= {"design", "sized"}, name
+    s = json.loads((generated / "summary.json").read_text())
+    assert s["verdict_bores"] == "design" and s["bores"]["judged_by_check"] == "design"
+    for section in ("limits", "sizes", "power", "flags", "thesis_comparison"):
+        assert all(row["bores"] in ("design", "sized") for row in s[section]), section
+    assert s["pump"]["bores"] == "sized" and s["files_bores"]["timeseries"] == "sized"
+    if s["simulation"]["included"]:
+        assert s["simulation"]["bores"] == "design" and s["files_bores"]["simulation.csv"] == "design"
+
+
+def test_design_rows_of_sweep_are_the_sweep_of_the_design_bores(generated, design):
+    """The `design` rows of sweep.csv are sizing.sweep at the design's own bores (what
+    `excavator-size sweep --format csv` prints), value for value at 9 significant digits."""
+    df = pd.read_csv(generated / "sweep.csv")
+    ours = df[df["bores"] == "design"].reset_index(drop=True)
+    ref = sizing.sweep(design, bores_m=None)
+    assert len(ours) == len(ref)
+    for k, row in enumerate(ref):
+        for c, v in row.items():
+            if isinstance(v, bool) or isinstance(v, str):
+                assert ours.loc[k, c] == v, c
+            else:
+                assert ours.loc[k, c] == pytest.approx(float(f"{v:.8e}"), rel=1e-15, abs=1e-300), c
+
+
+def test_power_rows_split_by_bores(generated, sized):
+    df = pd.read_csv(generated / "power.csv")
+    for row in sized.power:
+        d = df[(df["basis"] == row["basis"]) & (df["bores"] == "design")].iloc[0]
+        s = df[(df["basis"] == row["basis"]) & (df["bores"] == "sized")].iloc[0]
+        assert d["peak_power_W"] == pytest.approx(row["peak_power_design_bores_W"], rel=1e-8)
+        assert d["minimum_cycle_time_s"] == pytest.approx(row["minimum_cycle_time_design_bores_s"], rel=1e-8)
+        assert s["peak_power_W"] == pytest.approx(row["peak_power_W"], rel=1e-8)
+        assert s["margin_percent"] == pytest.approx(100 * row["margin"], rel=1e-8)
+        assert d["engine_rated_W"] == s["engine_rated_W"]
+    assert not any("design_bores" in c for c in df.columns)
+
+
+def test_summary_sections_name_their_bores_and_agree_with_check(generated, design):
+    md = (generated / "summary.md").read_text()
+    for heading in ("## Limits: design bores", "## Cylinders: sized bores", "## Power: both sets of bores",
+                    "## Flags of the sizing: sized bores"):
+        assert heading in md, heading
+    chk = sizing.check_design(design)
+    pump = next(r for r in chk.limits if r["id"] == "pump_flow")
+    assert f"- design bores: peak {pump['value']:.2f} {pump['unit']}" in md
+    engine = next(r for r in chk.limits if r["id"] == "engine_power")
+    line = next(ln for ln in md.splitlines() if ln.startswith(f"| {'FAIL' if not engine['passed'] else 'ok'} | {engine['name']} |"))
+    assert f"| {engine['value']:.4g} |" in line
+
+
+def test_valve_figures_of_design_ports_use_the_design_bores(design, sized, monkeypatch, tmp_path):
+    """Figs 6.23/6.24 draw the demand of the design's own bores (what check judges), 6.25/6.26 the sized."""
+    data = report.collect(design, sized)
+    seen = []
+    monkeypatch.setattr(report.figures, "_valve_figure",
+                        lambda d, path, load, which, title, series: seen.append((which, series is d.design_bores)))
+    for name in ("plot_valve_free_design", "plot_valve_digging_design", "plot_valve_free_sized", "plot_valve_digging_sized"):
+        getattr(report.figures, name)(data, tmp_path / "x.png")
+    assert seen == [("design", True), ("design", True), ("sized", False), ("sized", False)]
+
+
+# ----------------------------------------------------------------------------- size and --timeseries
+
+
+def test_a_fresh_report_of_the_bundled_design_is_under_10_mb(generated):
+    """With the simulation and the full time series (the committed report's content)."""
+    assert has_simulation(generated) and len(list((generated / "timeseries").glob("*.csv"))) == 16
+    total = sum(p.stat().st_size for p in generated.rglob("*") if p.is_file())
+    assert total < 10e6, f"the report is {total/1e6:.2f} MB"
+
+
+def test_timeseries_none_leaves_them_out(tmp_path, design, sized, small_plots):
+    folder = report.write_report(design, sized, tmp_path / "r", timeseries="none")
+    assert not (folder / "timeseries").exists()
+    s = json.loads((folder / "summary.json").read_text())
+    assert s["timeseries"] == "none" and not any(f.startswith("timeseries/") for f in s["files"])
+    assert "left out (`--timeseries none`)" in (folder / "summary.md").read_text()
+    with pytest.raises(report.ReportError, match="--timeseries"):
+        report.write_report(design, sized, tmp_path / "r2", timeseries="some")

@@ -56,18 +56,20 @@ from .data import FREE_CASE, ReportData, collect
 from .figures import PLOTS, SIMULATION_PLOTS, draw, plot_list
 from .folder import MARKER, TOOL, ReportError, _write_text, atomic_folder, check_target
 from .markdown import DEPARTURES, _simulation_summary, _source_label, summary_dict, summary_markdown
-from .tables import (TIMESERIES_COLUMNS, _sim_columns, _write_tables, _write_timeseries, columns_to_csv,
-                     rows_to_csv, timeseries_columns)
+from .tables import (BORES, TIMESERIES_COLUMNS, _write_tables, _write_timeseries, columns_to_csv, rows_to_csv,
+                     simulation_csv, split_bores, timeseries_columns, with_bores)
 from .workers import Background, _draw_all, _jobs
 
-__all__ = ["MARKER", "TOOL", "TIMESERIES_COLUMNS", "DEPARTURES", "FREE_CASE", "PLOTS", "SIMULATION_PLOTS",
+__all__ = ["BORES", "TIMESERIES_FORMATS", "MARKER", "TOOL", "TIMESERIES_COLUMNS", "DEPARTURES", "FREE_CASE", "PLOTS", "SIMULATION_PLOTS",
            "Background", "ReportData", "ReportError", "atomic_folder", "check_target", "collect", "columns_to_csv",
            "draw", "generate", "plot_list", "rows_to_csv", "run_simulation", "summary_dict", "summary_markdown",
-           "timeseries_columns", "write_report", "write_simulation"]
+           "split_bores", "timeseries_columns", "with_bores", "write_report", "write_simulation"]
+
+TIMESERIES_FORMATS = ("full", "none")  # --timeseries: every time-series CSV, or none
 
 
 def write_report(design, result, target, check=None, simulation=None, progress=None, overrides=(),
-                 simulation_note: str = "") -> Path:
+                 simulation_note: str = "", timeseries: str = "full") -> Path:
     """Write the report folder for a sized design, atomically. Returns the folder.
 
     Parameters
@@ -88,12 +90,17 @@ def write_report(design, result, target, check=None, simulation=None, progress=N
         The ``--set`` overrides applied to the design, recorded in the summary.
     simulation_note : str
         Why the simulation is missing (or a remark on it), recorded in the summaries.
+    timeseries : {"full", "none"}
+        ``full`` writes ``timeseries/<load>-<CASE>.csv`` (the spreadsheet contract); ``none`` leaves
+        them out (the summaries say so).
     """
+    if timeseries not in TIMESERIES_FORMATS:
+        raise ReportError("--timeseries", f"must be one of {', '.join(TIMESERIES_FORMATS)}, got {timeseries!r}")
     target = check_target(Path(target))
     progress = progress or (lambda *a, **k: None)
     progress("collecting the results", 0, None)
     pending = simulation if isinstance(simulation, Background) else None
-    data = collect(design, result, check, None if pending else simulation, overrides, simulation_note)
+    data = collect(design, result, check, None if pending else simulation, overrides, simulation_note, timeseries)
     plots = plot_list(data)
     total = 3 + len(plots) + (len(SIMULATION_PLOTS) if pending else 0)
     with atomic_folder(target, "report", design.name) as tmp:
@@ -111,7 +118,7 @@ def write_report(design, result, target, check=None, simulation=None, progress=N
             progress("waiting for the simulation", 2 + len(plots), total)
             data.simulation, data.simulation_note = pending.result()
             if data.simulation is not None:
-                _write_text(tmp / "simulation.csv", columns_to_csv(_sim_columns(data)))
+                _write_text(tmp / "simulation.csv", simulation_csv(data))
                 files.append("simulation.csv")
                 drawn += _draw_all(data, SIMULATION_PLOTS, tmp / "plots", progress, 2 + len(plots), total, lambda: None)
             plots = plot_list(data)
@@ -148,14 +155,17 @@ def run_simulation(design, progress=None):
         return None, f"the simulation failed: {type(exc).__name__}: {exc}"
 
 
-def generate(design, target, overrides=(), progress=None, simulate=True):
+def generate(design, target, overrides=(), progress=None, simulate=True, timeseries="full"):
     """Size, check, simulate (when available) and write the report folder: what ``excavator-size report`` does.
 
     With worker processes available (:func:`_jobs`), the simulation runs in a forked process while
-    the sizing tables and plots are written. Returns (folder, sizing result, check result, simulation note).
+    the sizing tables and plots are written. ``timeseries``: see :func:`write_report`. Returns
+    (folder, sizing result, check result, simulation note).
     """
     from .. import sizing
 
+    if timeseries not in TIMESERIES_FORMATS:
+        raise ReportError("--timeseries", f"must be one of {', '.join(TIMESERIES_FORMATS)}, got {timeseries!r}")
     target = check_target(Path(target))
     progress = progress or (lambda *a, **k: None)
     background = Background(run_simulation, design) if simulate and _jobs(2) > 1 else None
@@ -171,7 +181,7 @@ def generate(design, target, overrides=(), progress=None, simulate=True):
         else:
             simulation, note = None, "not requested (--no-simulation)"
         folder = write_report(design, result, target, check=check, simulation=simulation, progress=progress,
-                              overrides=overrides, simulation_note=note)
+                              overrides=overrides, simulation_note=note, timeseries=timeseries)
         if background is not None:
             note = background.result()[1]
     finally:
@@ -194,7 +204,7 @@ def write_simulation(design, simulation, target, overrides=(), progress=None) ->
 
         def table():
             progress("writing simulation.csv", 0, total)
-            _write_text(tmp / "simulation.csv", columns_to_csv(_sim_columns(data)))
+            _write_text(tmp / "simulation.csv", simulation_csv(data))
 
         files += [f"plots/{f}" for f in _draw_all(data, SIMULATION_PLOTS, tmp / "plots", progress, 1, total, table)]
         files.append("summary.json")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -23,7 +23,7 @@ class ReportData:
     check: object
     series: dict  # (load, case) -> columns, at the catalogue bores and the design cycle time
     initial: dict  # (load, case) -> columns at the initial cycle time
-    design_bores: dict  # (load, case) -> columns at the design's own bores
+    design_bores: dict  # (load, case) -> columns at the design's own bores, both loads
     thesis: list
     free_case: str
     dig_case: str
@@ -33,10 +33,17 @@ class ReportData:
     overrides: tuple = ()
     specs: object = None  # specs.SpecResults (issue 9); None when the design has no [machine] table
     specs_note: str = ""
+    sweep_design: list = field(default_factory=list)  # sizing.sweep rows at the design's own bores
+    timeseries: str = "full"  # "full": timeseries/*.csv written; "none": left out
 
 
-def collect(design, result, check=None, simulation=None, overrides=(), simulation_note="") -> ReportData:
-    """Gather the report's data from the sizing library (no equations here)."""
+def collect(design, result, check=None, simulation=None, overrides=(), simulation_note="",
+            timeseries="full") -> ReportData:
+    """Gather the report's data from the sizing library (no equations here).
+
+    Two sets of bores: ``sized`` (the catalogue bores of ``result``: its sweep, time series, power,
+    flags) and ``design`` (the design file's own, which ``check`` judges): the limits, a sweep and
+    time series at those bores, and the simulation."""
     from .. import sizing
 
     cases = sizing.MOTION_CASES
@@ -47,7 +54,8 @@ def collect(design, result, check=None, simulation=None, overrides=(), simulatio
     t_init = result.initial_cycle_time_s
     initial = {(load, c): sizing.case_timeseries(design, c, load, cycle_time_s=t_init, bores_m=bores)
                for load in sizing.LOADS for c in cases}
-    own = {("digging", c): sizing.case_timeseries(design, c, "digging", bores_m=None) for c in cases}
+    own = {(load, c): sizing.case_timeseries(design, c, load, bores_m=None) for load in sizing.LOADS for c in cases}
+    sweep_design = sizing.sweep(design, cycle_time_s=result.cycle_time_s, bores_m=None)
     if check is None:
         check = sizing.check_design(design)
     thesis = list(getattr(result, "thesis_comparison", None) or [])
@@ -56,10 +64,12 @@ def collect(design, result, check=None, simulation=None, overrides=(), simulatio
 
         thesis = sizing.thesis_comparison(design, result, response_time_s=arm_cylinder_response_time_s(design))
     specs_results, specs_note = _specs(design)
+    thesis = _thesis_bores(_rows(thesis), sizing.thesis_comparison(design, result))
     return ReportData(design=design, result=result, check=check, series=result.timeseries, initial=initial,
-                      design_bores=own, thesis=_rows(thesis), free_case=free_case, dig_case=dig_case,
+                      design_bores=own, thesis=thesis, free_case=free_case, dig_case=dig_case,
                       catalogue_bores_m=bores, simulation=simulation, simulation_note=simulation_note,
-                      overrides=tuple(overrides), specs=specs_results, specs_note=specs_note)
+                      overrides=tuple(overrides), specs=specs_results, specs_note=specs_note,
+                      sweep_design=_rows(sweep_design), timeseries=timeseries)
 
 
 def _specs(design):
@@ -69,4 +79,12 @@ def _specs(design):
     from .. import specs
 
     return specs.spec_results(design), ""
+
+
+def _thesis_bores(rows: list[dict], sizing_rows) -> list[dict]:
+    """Label the thesis comparison's rows: the tool's values come from its sizing (``sized``
+    bores), except rows that exist only with the simulated response time (the simulation runs the
+    design's own bores); a row that names its bores keeps them."""
+    from_sizing = {r.get("quantity") for r in sizing_rows}
+    return [{**r, "bores": r.get("bores", "sized" if r.get("quantity") in from_sizing else "design")} for r in rows]
 

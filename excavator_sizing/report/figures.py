@@ -48,8 +48,18 @@ def _figure(width_in: float, height_in: float, nrows: int = 1, sharex: bool = Fa
     return fig, axes
 
 
+PNG_COLOURS = 256  # palette of the saved PNGs: line plots lose nothing visible, the files shrink ~4x
+
+
 def _save(fig, path: Path) -> None:
-    fig.savefig(path, format="png", metadata={"Software": None})
+    """Save as an 8-bit palette PNG (deterministic: fast octree quantisation, no metadata)."""
+    from PIL import Image
+
+    canvas = fig.canvas
+    canvas.draw()
+    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+    image = image.convert("RGB").quantize(colors=PNG_COLOURS, method=Image.Quantize.FASTOCTREE)
+    image.save(path, format="PNG", optimize=True)
 
 
 SCALE = {  # column suffix -> (factor, unit label)
@@ -256,55 +266,71 @@ def plot_flows(data, path):
                                 (-valve_flow, None, "C1")] for k in range(3)}})
 
 
-def _valve_figure(data, path, load, which, title):
-    fig, axes = _figure(7.5, 8.0, 3)
+def _valve_figure(data, path, load, which, title, series):
+    """Valve dp against |Q| of every case (``series``: the bores the figure names) with the
+    full-open characteristic of the ports; legend outside the panels, beside them."""
+    width, legend_w = 10.6, 3.3
+    fig, axes = _figure(width, 8.0, 3)
+    fig.subplots_adjust(right=1 - legend_w / width)
     margin = data.design.sizing.valve_flow_margin
+    ps = data.design.pump.supply_pressure_pa * 1e-6
+    featured = data.free_case if load == "free" else data.dig_case
     for ax, j, row in zip(axes, JOINTS, data.result.cylinders):
         vc = data.result.valve_curves[j]
         dp_axis = np.asarray(vc["characteristic_drop_pa"]) * 1e-6
-        for (ld, case), cols in data.series.items():
-            if ld != load:
-                continue
-            bold = case == (data.free_case if load == "free" else data.dig_case)
-            ax.plot(np.abs(cols[f"{j}_flow_m3_s"]) * 6e4, np.asarray(cols[f"{j}_valve_drop_Pa"]) * 1e-6,
-                    lw=1.6 if bold else 0.6, color="C0" if bold else "0.65", zorder=3 if bold else 1,
-                    label=f"demand, case {case}" if bold else None)
+        mine = {case: cols for (ld, case), cols in series.items() if ld == load}
+        for case, cols in mine.items():
+            if case != featured:
+                ax.plot(np.abs(cols[f"{j}_flow_m3_s"]) * 6e4, np.asarray(cols[f"{j}_valve_drop_Pa"]) * 1e-6,
+                        lw=0.6, color="C0", alpha=0.3, zorder=1)
+        ax.plot([], [], lw=0.6, color="C0", alpha=0.3, label="demand, the other cases")
+        cols = mine[featured]
+        ax.plot(np.abs(cols[f"{j}_flow_m3_s"]) * 6e4, np.asarray(cols[f"{j}_valve_drop_Pa"]) * 1e-6,
+                lw=1.8, color="C0", zorder=3, label=f"demand, case {featured}")
+        demand = max(float(np.max(np.abs(c[f"{j}_flow_m3_s"]))) for c in mine.values()) * 6e4
         if which == "design":
-            curve = vc["characteristic_design_m3_s"]
-            label = f"full-open characteristic, design port r = {data.design.valves.port_radius_m*1e3:.2f} mm"
+            curve = np.asarray(vc["characteristic_design_m3_s"]) * 6e4
+            port = f"design port r = {data.design.valves.port_radius_m*1e3:.2f} mm"
         else:
-            curve = vc["characteristic_catalogue_m3_s"]
-            label = f"full-open characteristic, catalogue port {row['catalogue_port_diameter_in']:.4g} in"
-            ax.plot(np.asarray(vc["characteristic_optimal_m3_s"]) * 6e4, dp_axis, color="C2", lw=1.0, ls=":",
+            curve = np.asarray(vc["characteristic_catalogue_m3_s"]) * 6e4
+            port = f"catalogue port {row['catalogue_port_diameter_in']:.4g} in"
+            ax.plot(np.asarray(vc["characteristic_optimal_m3_s"]) * 6e4, dp_axis, color="C2", lw=1.2, ls=":", zorder=4,
                     label=f"optimal port r = {row['optimal_port_radius_mm']:.2f} mm")
-        curve = np.asarray(curve) * 6e4
-        ax.plot(curve, dp_axis, color="C3", lw=1.4, label=label)
-        ax.plot(curve * (1 - margin), dp_axis, color="C3", lw=0.8, ls="--", label=f"{margin*100:g} % margin")
-        demand = max(float(np.max(np.abs(c[f"{j}_flow_m3_s"]))) for (ld, _), c in data.series.items() if ld == load)
-        ax.set_xlim(0, max(1e-9, 1.6 * demand * 6e4))
-        ax.set_ylim(min(0.0, *(float(np.min(c[f"{j}_valve_drop_Pa"])) * 1e-6 for (ld, _), c in data.series.items() if ld == load)),
-                    data.design.pump.supply_pressure_pa * 1.05e-6)
+        dp_at_peak = float(np.interp(demand, curve, dp_axis))
+        ax.plot(curve, dp_axis, color="C3", lw=2.0, zorder=5,
+                label=f"full open, {port}\n(passes {demand:.1f} L/min at {dp_at_peak:.2f} MPa)")
+        ax.plot(curve * (1 - margin), dp_axis, color="C3", lw=0.9, ls="--", zorder=5, label=f"{margin*100:g} % margin")
+        low = min(0.0, *(float(np.min(c[f"{j}_valve_drop_Pa"])) * 1e-6 for c in mine.values()))
+        bottom = low - 0.06 * (ps - low)
+        ax.axhspan(bottom, 0.0, color="C3", alpha=0.08, lw=0, zorder=0,
+                   label="no pressure left for the valve (dp < 0)")
+        ax.set_xlim(0, max(1e-9, 1.6 * demand))
+        ax.set_ylim(bottom, ps * 1.05)
         ax.set_xlabel(f"{j} valve flow |Q| [L/min]")
         ax.set_ylabel("valve dp [MPa]")
-        ax.legend(loc="lower right")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False)
     fig.suptitle(title)
     _save(fig, path)
 
 
 def plot_valve_free_design(data, path):
-    _valve_figure(data, path, "free", "design", "Valve dp against flow in free space, design ports (thesis Fig 6.23)")
+    _valve_figure(data, path, "free", "design", "Valve dp against flow in free space, design bores and ports "
+                  "(what check judges; thesis Fig 6.23)", data.design_bores)
 
 
 def plot_valve_digging_design(data, path):
-    _valve_figure(data, path, "digging", "design", "Valve dp against flow digging, design ports (thesis Fig 6.24)")
+    _valve_figure(data, path, "digging", "design", "Valve dp against flow digging, design bores and ports "
+                  "(what check judges; thesis Fig 6.24)", data.design_bores)
 
 
 def plot_valve_free_sized(data, path):
-    _valve_figure(data, path, "free", "sized", "Valve dp against flow in free space, sized ports (thesis Fig 6.25)")
+    _valve_figure(data, path, "free", "sized", "Valve dp against flow in free space, sized bores and ports "
+                  "(thesis Fig 6.25)", data.series)
 
 
 def plot_valve_digging_sized(data, path):
-    _valve_figure(data, path, "digging", "sized", "Valve dp against flow digging, sized ports (thesis Fig 6.26)")
+    _valve_figure(data, path, "digging", "sized", "Valve dp against flow digging, sized bores and ports "
+                  "(thesis Fig 6.26)", data.series)
 
 
 PIN_LABELS = {"boom_barrel": "E", "boom_rod": "B", "arm_barrel": "I", "arm_rod": "F", "bucket_barrel": "J"}

@@ -5,11 +5,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from .. import __version__
 from ..design import REFERENCE_DESIGN
 from .data import ReportData
 from .folder import TOOL
-from .tables import TIMESERIES_COLUMNS, _plain, _rows
+from ..formatting import format_column, is_percent_header, pretty_header
+from .tables import SAMPLED_FILE_BORES, TIMESERIES_COLUMNS, _plain, _rows, _sim_columns, power_rows, with_bores
 
 DEPARTURES = (
     ("Exact four-bar linkage",
@@ -38,24 +41,28 @@ DEPARTURES = (
 
 
 def _md_table(rows: list[dict], columns, headers=None, fmt=None) -> str:
-    headers = headers or columns
-    out = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in columns) + "|"]
-    for r in rows:
-        cells = []
-        for c in columns:
-            v = r.get(c)
-            f = (fmt or {}).get(c)
-            if v is None:
-                cells.append("-")
-            elif f is not None and isinstance(v, (int, float)) and not isinstance(v, bool):
-                cells.append(f.format(v))
-            elif isinstance(v, bool):
-                cells.append("yes" if v else "no")
-            elif isinstance(v, float):
-                cells.append(f"{v:.4g}")
-            else:
-                cells.append(str(v).replace("|", "\\|"))
-        out.append("| " + " | ".join(cells) + " |")
+    """A markdown table; every column in one number format (formatting.format_column), the
+    shown unit from the column name (``*_W`` in kW, ``*_m3_s`` in L/min, margins in percent).
+    ``headers``: {column: header} in the shown unit (or a list, one per column); ``fmt``: {column: format string} for a column
+    whose rows have different units (one format for all its rows, e.g. 4 significant digits)."""
+    rows = list(rows)
+    heads, cells = [], []
+    for c in columns:
+        header, factor = pretty_header(c)
+        if isinstance(headers, (list, tuple)):
+            heads.append(headers[columns.index(c)])
+        else:
+            heads.append((headers or {}).get(c, header))
+        values = [r.get(c) for r in rows]
+        values = [v * factor if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in values]
+        if fmt and c in fmt:
+            col = ["-" if v is None else fmt[c].format(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                   else format_column([v])[0] for v in values]
+        else:
+            col = format_column(values, percent=is_percent_header(c))
+        cells.append([x.replace("|", "\\|") for x in col])
+    out = ["| " + " | ".join(heads) + " |", "|" + "|".join("---" for _ in columns) + "|"]
+    out += ["| " + " | ".join(row) + " |" for row in zip(*cells)]
     return "\n".join(out)
 
 
@@ -69,30 +76,44 @@ def _source_label(design) -> str:
     return src
 
 
+def bores_sets(data: ReportData) -> dict:
+    """The two sets of bores of the report [mm] per cylinder, and which one ``check`` judges."""
+    r = data.result
+    return {"design": {row["cylinder"]: row.get("design_bore_mm") for row in _rows(r.cylinders)},
+            "sized": {row["cylinder"]: row.get("catalogue_bore_mm") for row in _rows(r.cylinders)},
+            "judged_by_check": "design",
+            "meaning": {"design": "the design file's own bores (what excavator-size check judges)",
+                        "sized": "the catalogue bores excavator-size size proposes"}}
+
+
 def summary_dict(data: ReportData, files: list[str]) -> dict:
-    """The machine-readable summary (summary.json)."""
+    """The machine-readable summary (summary.json): every table's rows carry ``bores``."""
     d, r, c = data.design, data.result, data.check
-    limits = _rows(c.limits)
+    limits = with_bores(c.limits, "design")
     return {
         "tool": {"name": TOOL, "version": __version__},
         "design": {"name": d.name, "title": d.title, "source": _source_label(d), "sha256": d.sha256,
                    "overrides": list(data.overrides)},
         "verdict": "pass" if c.passed else "fail",
+        "verdict_bores": "design",
         "basis": getattr(c, "basis", r.basis),
         "cycle_time_s": r.cycle_time_s,
         "initial_cycle_time_s": r.initial_cycle_time_s,
         "area_rule": r.area_rule,
+        "bores": bores_sets(data),
         "critical_cases": _plain(r.critical),
         "featured_cases": {"free": data.free_case, "digging": data.dig_case},
-        "margins": {row["name"]: row.get("margin") for row in limits},
+        "margins_percent": {row.get("id", row["name"]): row.get("margin_percent") for row in limits},
         "limits": limits,
-        "sizes": _rows(r.cylinders),
-        "pump": _plain(r.pump),
-        "power": _rows(r.power),
+        "sizes": with_bores(r.cylinders, "sized"),
+        "pump": with_bores([r.pump], "sized")[0],
+        "power": power_rows(data),
         "soil": _plain(r.soil),
-        "flags": _rows(r.flags),
+        "flags": with_bores(r.flags, "sized"),
         "assumptions": list(d.assumptions),
-        "thesis_comparison": data.thesis,
+        "thesis_comparison": with_bores(data.thesis, "sized"),
+        "timeseries": data.timeseries,
+        "files_bores": dict(SAMPLED_FILE_BORES),
         "simulation": _simulation_summary(data),
         "specs": (_plain(data.specs.sheet) if getattr(data, "specs", None) is not None
                   else {"included": False, "note": getattr(data, "specs_note", "")}),
@@ -104,7 +125,7 @@ def _simulation_summary(data: ReportData) -> dict:
     sim = data.simulation
     if sim is None:
         return {"included": False, "note": data.simulation_note or "not run"}
-    out = {"included": True, "note": data.simulation_note,
+    out = {"included": True, "note": data.simulation_note, "bores": "design",
            "scenario": getattr(sim, "scenario_name", None), "formulation": getattr(sim, "formulation", None),
            "supply_model": getattr(sim, "supply_model", None)}
     if hasattr(sim, "to_summary"):
@@ -153,11 +174,55 @@ def _specs_markdown(data: ReportData) -> list[str]:
     ]
 
 
+STEADY_SPEED_THRESHOLD_M_S = 1e-3  # a piston moves faster than this
+
+
+def _simulation_rows(data: ReportData, per: dict) -> list[dict]:
+    """The simulation table: steady piston speed (median |v| while the piston moves) apart from the
+    peak |v| (which an end-stop impact can set), readable names."""
+    cols = _sim_columns(data)
+    rows = []
+    for j, v in per.items():
+        row = {"cylinder": j, "stroke_within_1mm_s": v.get("stroke_within_1mm_s")}
+        vel = cols.get(f"{j}_piston_velocity_m_s")
+        if vel is not None:
+            speed = np.abs(np.asarray(vel, float))
+            moving = speed > STEADY_SPEED_THRESHOLD_M_S
+            row["steady_speed_m_s"] = float(np.median(speed[moving])) if moving.any() else 0.0
+        row.update({k: v.get(k) for k in ("peak_piston_velocity_m_s", "peak_flow_m3_s", "peak_head_pressure_Pa",
+                                          "min_pressure_Pa") if k in v})
+        rows.append(row)
+    return rows
+
+
+SIMULATION_HEADERS = {
+    "stroke_within_1mm_s": "stroke within 1 mm of its end at [s]",
+    "steady_speed_m_s": "steady piston speed [m/s]",
+    "peak_piston_velocity_m_s": "peak piston speed, end-stop impact included [m/s]",
+    "peak_flow_m3_s": "peak flow into the head side [L/min]",
+    "peak_head_pressure_Pa": "peak head-side pressure [MPa]",
+    "min_pressure_Pa": "lowest chamber pressure [MPa]",
+}
+
+
+def _remedy_text(row: dict):
+    remedy = row.get("remedy")
+    if isinstance(remedy, dict):
+        return remedy.get("text") or (f"{remedy.get('key')} = {remedy.get('value')}" if remedy.get("key") else None)
+    return remedy
+
+
 def summary_markdown(data: ReportData, plots) -> str:
     d, r, c = data.design, data.result, data.check
-    limits = _rows(c.limits)
+    limits = with_bores(c.limits, "design")
     failed = [row for row in limits if not row.get("passed")]
     verdict = "**PASS**: every limit is met" if c.passed else f"**FAIL**: {len(failed)} of {len(limits)} limits exceeded"
+    basis = getattr(c, "basis", r.basis)
+    limit_rows = [{**row, "state": "ok" if row.get("passed") else "FAIL", "remedy": _remedy_text(row)} for row in limits]
+    limit_cols = ["state", "name", "value", "limit", "unit", "margin_percent"]
+    if any(row["remedy"] for row in limit_rows):
+        limit_cols.append("remedy")
+    pump_limit = next((row for row in limits if row.get("id") == "pump_flow"), None)
     lines = [
         f"# {d.title}",
         "",
@@ -165,47 +230,55 @@ def summary_markdown(data: ReportData, plots) -> str:
         f"({_source_label(d)}, sha256 `{d.sha256[:16]}...`)." + (
             f" Overrides: {', '.join(f'`{o}`' for o in data.overrides)}." if data.overrides else ""),
         "",
-        f"Verdict ({getattr(c, 'basis', r.basis)} power basis, {r.cycle_time_s:g} s cycle): {verdict}.",
+        f"Verdict of `excavator-size check` (design bores, {basis} power basis, {r.cycle_time_s:g} s cycle): {verdict}.",
         "Regenerate with `excavator-size report` (see the files list at the end for the CSV contract).",
         "",
         "![The arm in several poses](plots/arm-poses.png)",
         "",
-        "## Limits (the CI gate, `excavator-size check`)",
+        "## Bores",
         "",
-        _md_table([{**row, "state": "ok" if row.get("passed") else "FAIL"} for row in limits],
-                  ["state", "name", "value", "limit", "unit", "margin"],
-                  fmt={"margin": "{:+.1%}", "value": "{:.4g}", "limit": "{:.4g}"}),
+        "Two sets of bores appear in this report; every table, plot and section names the one it uses, and no "
+        "table mixes them: `design` is the design file's own (what `excavator-size check` judges), `sized` the "
+        "catalogue bores `excavator-size size` proposes. CSV tables carry it in their `bores` column.",
         "",
-        "## Cylinders",
+        _md_table(_rows(r.cylinders), ["cylinder", "design_bore_mm", "catalogue_bore_mm", "catalogue_bore_in", "rod_mm"],
+                  headers={"design_bore_mm": "design bore [mm]", "catalogue_bore_mm": "sized bore [mm]",
+                           "catalogue_bore_in": "sized bore [in]"}),
+        "",
+        "## Limits: design bores (the CI gate, `excavator-size check`)",
+        "",
+        _md_table(limit_rows, limit_cols, fmt={"value": "{:.4g}", "limit": "{:.4g}"}),
+        "",
+        "## Cylinders: sized bores (the sizing, `excavator-size size`)",
         "",
         _md_table(_rows(r.cylinders), ["cylinder", "peak_push_force_N", "peak_pull_force_N", "optimal_bore_mm",
                                        "optimal_bore_full_area_mm", "catalogue_bore_mm", "catalogue_bore_in",
                                        "optimal_port_radius_mm", "catalogue_port_diameter_in", "buckling_factor"],
-                  ["cylinder", "peak push [N]", "peak pull [N]", "optimal bore [mm]", "optimal bore, full area [mm]",
-                   "catalogue bore [mm]", "catalogue bore [in]", "optimal port radius [mm]", "catalogue port [in]",
-                   "rod buckling factor"],
-                  fmt={"peak_push_force_N": "{:.0f}", "peak_pull_force_N": "{:.0f}", "optimal_bore_mm": "{:.2f}",
-                       "optimal_bore_full_area_mm": "{:.2f}", "catalogue_bore_mm": "{:.2f}", "catalogue_bore_in": "{:.4g}",
-                       "optimal_port_radius_mm": "{:.3f}", "catalogue_port_diameter_in": "{:.4g}", "buckling_factor": "{:.2f}"}),
+                  headers={"optimal_bore_full_area_mm": "optimal bore, full-area rule [mm]",
+                           "catalogue_bore_mm": "sized (catalogue) bore [mm]", "catalogue_bore_in": "sized bore [in]",
+                           "catalogue_port_diameter_in": "catalogue port [in]", "buckling_factor": "rod buckling factor"}),
         "",
-        "## Power",
+        "## Power: both sets of bores",
         "",
-        _md_table(_rows(r.power), ["basis", "gated", "peak_power_W", "peak_power_initial_W", "engine_rated_W", "margin",
-                                   "minimum_cycle_time_s", "peak_power_design_bores_W", "minimum_cycle_time_design_bores_s"],
-                  ["basis", "gated", f"peak at {r.cycle_time_s:g} s [W]", f"peak at {r.initial_cycle_time_s:g} s [W]",
-                   "engine [W]", "margin", "shortest cycle within rating [s]",
-                   f"design's own bores: peak at {r.cycle_time_s:g} s [W]", "design's own bores: shortest cycle [s]"],
-                  fmt={"peak_power_W": "{:.0f}", "peak_power_initial_W": "{:.0f}", "engine_rated_W": "{:.0f}",
-                       "margin": "{:+.1%}", "minimum_cycle_time_s": "{:.2f}", "peak_power_design_bores_W": "{:.0f}",
-                       "minimum_cycle_time_design_bores_s": "{:.2f}"}),
+        _md_table(power_rows(data), ["basis", "bores", "gated", "peak_power_W", "peak_power_initial_W", "engine_rated_W",
+                                     "margin_percent", "minimum_cycle_time_s"],
+                  headers={"peak_power_W": f"peak at {r.cycle_time_s:g} s [kW]",
+                           "peak_power_initial_W": f"peak at {r.initial_cycle_time_s:g} s [kW]",
+                           "engine_rated_W": "engine [kW]", "minimum_cycle_time_s": "shortest cycle within rating [s]"}),
         "",
-        "Peaks and margins are for the sized catalogue bores; the last two columns are for the bores the design "
-        "file gives (what `excavator-size check` judges).",
+        "`check` gates the `design` row of the gated basis; the `sized` rows are what the catalogue bores would draw.",
         "",
-        f"Pump: peak flow {r.pump['peak_flow_m3_s']*6e4:.2f} L/min against a rating of "
-        f"{r.pump['pump_max_flow_m3_s']*6e4:.4g} L/min (case {r.pump.get('critical_case')}, {r.pump.get('critical_load')}).",
+        "## Pump flow",
         "",
-        "## Flags",
+    ]
+    if pump_limit is not None and pump_limit.get("value") is not None:
+        lines.append(f"- design bores: peak {pump_limit['value']:.2f} {pump_limit.get('unit', '')} against the "
+                     f"limit {pump_limit['limit']:.2f} {pump_limit.get('unit', '')} (`check`'s `pump_flow`).")
+    lines += [
+        f"- sized bores: peak {r.pump['peak_flow_m3_s']*6e4:.2f} L/min against the rating of "
+        f"{r.pump['pump_max_flow_m3_s']*6e4:.2f} L/min (case {r.pump.get('critical_case')}, {r.pump.get('critical_load')}).",
+        "",
+        "## Flags of the sizing: sized bores",
         "",
     ]
     flags = _rows(r.flags)
@@ -214,46 +287,63 @@ def summary_markdown(data: ReportData, plots) -> str:
         "",
         "## Comparison with the thesis",
         "",
-        _md_table(data.thesis, ["quantity", "unit", "thesis", "tool", "relative_difference", "reason"],
-                  ["quantity", "unit", "thesis", "this tool", "relative difference", "reason"],
-                  fmt={"thesis": "{:.4g}", "tool": "{:.4g}", "relative_difference": "{:+.1%}"}),
+        "The thesis sized its own bores, so this tool's values are those of its sizing (`sized`; quantities that "
+        "do not depend on the bores are the same for both sets), except rows marked `design` (the coupled "
+        "simulation runs the design file's bores).",
+        "",
+        _md_table(with_bores(data.thesis, "sized"),
+                  ["quantity", "unit", "thesis", "tool", "bores", "relative_difference_percent", "reason"],
+                  headers={"tool": "this tool", "relative_difference_percent": "relative difference [%]"},
+                  fmt={"thesis": "{:.4g}", "tool": "{:.4g}"}),
         "",
         "## Where this tool departs from the thesis on purpose",
         "",
     ]
     lines += [f"- **{title}.** {text}" for title, text in DEPARTURES]
-    lines += ["", "## Coupled simulation (thesis Chapter 7)", ""]
+    lines += ["", "## Coupled simulation (thesis Chapter 7): design bores", ""]
     sim = _simulation_summary(data)
     if not sim["included"]:
         lines.append(f"Not included: {sim['note']}.")
     else:
         lines.append(f"Scenario `{sim.get('scenario')}`, {sim.get('formulation')} formulation, {sim.get('supply_model')} "
-                     "supply; time histories in `simulation.csv`, plots below (thesis Figs 7.4-7.8).")
+                     "supply, the design file's own bores; time histories in `simulation.csv`, plots below "
+                     "(thesis Figs 7.4-7.8).")
         per = (sim.get("facts") or {}).get("cylinders") or {}
         if isinstance(per, dict) and per:
-            keys = [k for k in ("stroke_within_1mm_s", "peak_piston_velocity_m_s", "peak_flow_m3_s", "peak_head_pressure_Pa",
-                                "min_pressure_Pa") if all(k in v for v in per.values())]
-            if keys:
-                lines += ["", _md_table([{"cylinder": j, **v} for j, v in per.items()], ["cylinder", *keys])]
+            rows = _simulation_rows(data, per)
+            keys = [k for k in SIMULATION_HEADERS if all(k in row for row in rows)]
+            lines += ["", _md_table(rows, ["cylinder", *keys], headers=SIMULATION_HEADERS), "",
+                      f"Steady speed: the median piston speed while the piston moves (faster than "
+                      f"{STEADY_SPEED_THRESHOLD_M_S*1e3:g} mm/s); the peak includes the spike of an end-stop impact."]
     lines += ["", *_specs_markdown(data), "## Plots", ""]
     for fname, caption, fig, _ in plots:
         lines += [f"### {caption}" + (f" (thesis Fig {fig})" if fig != "-" else ""), "", f"![{caption}](plots/{fname})", ""]
     lines += ["## Files", "",
-              "All CSV files: UTF-8, comma separated, header row, no index column, full precision, SI units named "
-              "in the column headers.", "",
-              "- `sweep.csv`: one row per motion case and load: peak |torque| per joint, peak forces and pressures, "
-              "peak total joint power, flow and pump power, `critical` (the case with the highest peak total power "
-              "for its load), `sized` (in the sizing envelope).",
-              "- `sizing.csv`: one row per cylinder: peak forces, optimal and catalogue bores (mm and inches), port "
-              "radius and catalogue port, rod buckling load and factor.",
-              "- `power.csv`: one row per power basis: peak power at the design and initial cycle times, engine "
-              "rating, margin, shortest cycle time within the rating.",
-              "- `limits.csv`: the CI gate's limits with value, limit, unit, margin and verdict.",
-              "- `flags.csv`: warnings raised by the sizing.",
+              "All CSV files: UTF-8, comma separated, dot as the decimal separator, header row, no index column, "
+              "numbers to 9 significant digits in the tables and 6 in the sampled files (time series, simulation, soil "
+              "curve), SI units named in the column headers, margins and relative "
+              "differences in percent (`*_percent`). They open without options in pandas and in spreadsheets "
+              "set to a dot-decimal locale (such as English); in a comma-decimal locale (German, French, ...) "
+              "import them with `.` as the decimal separator. Every table names its bores in a `bores` column "
+              "(`design` or `sized`).", "",
+              "- `sweep.csv`: one row per bores set, motion case and load: peak |torque| per joint, peak forces and "
+              "pressures, peak total joint power, flow and pump power, `critical` (the case with the highest peak "
+              "total power for its load), `sized` (in the sizing envelope). The `design` rows are what "
+              "`excavator-size sweep --format csv` prints.",
+              "- `sizing.csv` (sized): one row per cylinder: peak forces, the design bore, optimal and catalogue "
+              "bores (mm and inches), port radius and catalogue port, rod buckling load and factor.",
+              "- `power.csv`: one row per power basis and bores set: peak power at the design and initial cycle "
+              "times, engine rating, margin, shortest cycle time within the rating.",
+              "- `limits.csv` (design): the CI gate's limits with value, limit, unit, margin and verdict.",
+              "- `flags.csv` (sized): warnings raised by the sizing.",
               "- `thesis_comparison.csv`: each headline number of the thesis beside this tool's.",
-              "- `soil.csv`: N_w, N_c, N_q against the slip angle beta.",
-              f"- `timeseries/<load>-<CASE>.csv` (load `free` or `digging`, CASE one of the eight): one row per time "
-              f"sample at the catalogue bores; columns: {', '.join(f'`{c}`' for c in TIMESERIES_COLUMNS)}, then extras."]
+              "- `soil.csv`: N_w, N_c, N_q against the slip angle beta (independent of the bores)."]
+    if data.timeseries == "none":
+        lines.append("- time series: left out (`--timeseries none`).")
+    else:
+        lines.append(f"- `timeseries/<load>-<CASE>.csv` (sized; load `free` or `digging`, CASE one of the eight): "
+                     f"one row per time sample; columns: {', '.join(f'`{c}`' for c in TIMESERIES_COLUMNS)}, then "
+                     "extras (the sized bores: see `files_bores` in summary.json).")
     if getattr(data, "specs", None) is not None:
         lines += ["- `lift_capacity.csv`: ISO 10567 lift capacity, one row per bucket-pin position (`reach_m` from A, "
                   "`height_m` above ground, `rated_capacity_N`, `hydraulic_capacity_N`, `boom_limit_N`, `arm_limit_N`, "
@@ -263,10 +353,9 @@ def summary_markdown(data: ReportData, plots) -> str:
                   "- `digging_force_curves.csv`: ISO 6015 bucket and arm digging force over the joint ranges: pose, tool "
                   "force, tip radius, limiting cylinder, each cylinder's pressure, force and own limit."]
     if data.simulation is not None:
-        lines.append("- `simulation.csv`: the coupled simulation, one row per output sample (angles, rates, piston "
-                     "positions and velocities, chamber pressures, flows, valve openings, supply flow and pressure).")
+        lines.append("- `simulation.csv` (design): the coupled simulation, one row per output sample (angles, rates, "
+                     "piston positions and velocities, chamber pressures, flows, valve openings, supply flow and "
+                     "pressure).")
     lines += ["", "## Assumptions of the design file", ""]
     lines += [f"- {a}" for a in d.assumptions] or ["None recorded."]
     return "\n".join(lines) + "\n"
-
-

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..design import JOINTS
+from ..formatting import SAMPLE_DIGITS, SIGNIFICANT_DIGITS, csv_column, csv_number, to_percent
 from .folder import ReportError, _write_text
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -64,14 +65,15 @@ def _rows(rows) -> list[dict]:
 
 
 def _cell(v) -> str:
-    """One CSV cell: repr-exact floats, true/false, empty for missing."""
+    """One CSV cell: numbers at 9 significant digits (:func:`~excavator_sizing.formatting.csv_number`),
+    true/false, empty for missing."""
     if v is None:
         return ""
     if isinstance(v, (bool, np.bool_)):
         return "true" if v else "false"
     if isinstance(v, (float, np.floating)):
         v = float(v)
-        return repr(v) if math.isfinite(v) else ""
+        return csv_number(v) if math.isfinite(v) else ""
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     return str(v)
@@ -97,26 +99,58 @@ def rows_to_csv(rows: list[dict], columns=None) -> str:
     return buf.getvalue()
 
 
-def columns_to_csv(data: dict, columns=None) -> str:
-    """CSV text of a dict of equal-length 1-D arrays (one column each); non-finite values as empty cells."""
+def _quote(text: str) -> str:
+    return '"' + text.replace('"', '""') + '"' if any(ch in text for ch in ',"\n\r') else text
+
+
+def columns_to_csv(data: dict, columns=None, digits: int = SIGNIFICANT_DIGITS) -> str:
+    """CSV text of a dict of equal-length 1-D arrays (one column each): numbers at ``digits``
+    significant digits (the report writes its sampled columns at ``SAMPLE_DIGITS``) with round-off
+    of zero written as 0 (:func:`~excavator_sizing.formatting.csv_column`), flags and counts as
+    whole numbers, text columns as text; non-finite values as empty cells."""
     columns = list(columns) if columns is not None else list(data.keys())
     arrays = []
     for c in columns:
         raw = np.asarray(data[c])
         if raw.dtype.kind in "biu":  # flags and counts stay whole numbers
             arrays.append([str(int(v)) for v in raw.tolist()])
-            continue
-        if raw.dtype.kind in "USO":  # labels (a load class)
-            arrays.append(["" if v is None else str(v) for v in raw.tolist()])
-            continue
-        a = raw.astype(float)
-        if np.all(np.isfinite(a)):
-            arrays.append(list(map(repr, a.tolist())))
+        elif raw.dtype.kind in "USO":  # labels (a load class, the bores)
+            arrays.append([_quote("" if v is None else str(v)) for v in raw.tolist()])
         else:
-            arrays.append([repr(v) if math.isfinite(v) else "" for v in a.tolist()])
-    out = [",".join(columns)]
+            arrays.append(csv_column(raw, digits))
+    out = [",".join(_quote(c) for c in columns)]
     out.extend(",".join(row) for row in zip(*arrays))
     return "\n".join(out) + "\n"
+
+
+# ----------------------------------------------------------------------------- bores and percent
+
+
+BORES = ("design", "sized")  # the file's own (what `check` judges); the catalogue bores `size` proposes
+DESIGN_BORES_MARK = "_design_bores"  # a column of a sized-bores row that holds the design-bores value
+
+
+def with_bores(rows, bores: str) -> list[dict]:
+    """Rows labelled with the bores they use: a ``bores`` column first (a row that names its
+    bores keeps them), fractions in percent (:func:`~excavator_sizing.formatting.to_percent`)."""
+    return [to_percent({"bores": r.get("bores", bores), **{k: v for k, v in r.items() if k != "bores"}})
+            for r in _rows(rows)]
+
+
+def split_bores(rows, shared=(), key=()) -> list[dict]:
+    """One row per bores set from rows that carry both: a column named ``*_design_bores*`` goes,
+    without the mark, to the ``design`` row; every other column belongs to the row's own (``sized``)
+    bores, except ``shared`` columns (independent of the bores), which both rows carry. Rows keep
+    their order, the ``design`` row after the ``sized`` one; new columns follow the same rule."""
+    out = []
+    for r in _rows(rows):
+        design = {k.replace(DESIGN_BORES_MARK, ""): v for k, v in r.items() if DESIGN_BORES_MARK in k}
+        own = {k: v for k, v in r.items() if DESIGN_BORES_MARK not in k}
+        first = {k: r[k] for k in key if k in r}
+        out += with_bores([own], "sized")
+        if design:
+            out += with_bores([{**first, **{k: r[k] for k in shared if k in r}, **design}], "design")
+    return out
 
 
 def timeseries_columns(data: dict) -> list[str]:
@@ -138,6 +172,30 @@ def _sim_columns(data: ReportData) -> dict:
 # ----------------------------------------------------------------------------- writing
 
 
+#: columns of power.csv that do not depend on the bores (both rows of a basis carry them)
+POWER_SHARED = ("gated", "cycle_time_s", "initial_cycle_time_s", "engine_rated_W")
+
+
+def power_rows(data: ReportData) -> list[dict]:
+    """power.csv: one row per basis and bores set."""
+    return split_bores(data.result.power, shared=POWER_SHARED, key=("basis",))
+
+
+def table_rows(data: ReportData) -> dict:
+    """Every row table of the report, each row labelled with its bores: name -> (rows, first columns)."""
+    r = data.result
+    flag_cols = ("bores", "kind", "cylinder", "case", "load", "time_s", "message")
+    return {
+        "sweep.csv": (with_bores(data.sweep_design, "design") + with_bores(r.sweep, "sized"), ("bores", "case", "load")),
+        "sizing.csv": (with_bores(r.cylinders, "sized"), ("bores", "cylinder")),
+        "power.csv": (power_rows(data), ("basis", "bores")),
+        "limits.csv": (with_bores(data.check.limits, "design"), ("bores", "id", "name")),
+        "flags.csv": (with_bores(r.flags, "sized"), flag_cols),
+        "thesis_comparison.csv": (with_bores(data.thesis, "sized"),
+                                  ("quantity", "unit", "thesis", "tool", "bores", "relative_difference_percent", "reason")),
+    }
+
+
 def _write_tables(data: ReportData, folder: Path) -> list[str]:
     r = data.result
     files = []
@@ -146,34 +204,38 @@ def _write_tables(data: ReportData, folder: Path) -> list[str]:
         _write_text(folder / name, text)
         files.append(name)
 
-    put("sweep.csv", rows_to_csv(_rows(r.sweep), _columns(_rows(r.sweep), ("case", "load"))))
-    put("sizing.csv", rows_to_csv(_rows(r.cylinders), _columns(_rows(r.cylinders), ("cylinder",))))
-    put("power.csv", rows_to_csv(_rows(r.power), _columns(_rows(r.power), ("basis",))))
-    put("limits.csv", rows_to_csv(_rows(data.check.limits), _columns(_rows(data.check.limits), ("name",))))
-    flag_cols = ("kind", "cylinder", "case", "load", "time_s", "message")
-    put("flags.csv", rows_to_csv(_rows(r.flags), _columns(_rows(r.flags), flag_cols) or list(flag_cols)))
-    thesis_cols = ("quantity", "unit", "thesis", "tool", "relative_difference", "reason")
-    put("thesis_comparison.csv", rows_to_csv(data.thesis, _columns(data.thesis, thesis_cols) or list(thesis_cols)))
+    for name, (rows, first) in table_rows(data).items():
+        put(name, rows_to_csv(rows, _columns(rows, first) or list(first)))
     curve = r.soil_curve
     soil_cols = {"beta_rad": curve["beta_rad"], "beta_deg": np.degrees(curve["beta_rad"]),
                  **{k: v for k, v in curve.items() if k != "beta_rad"}}
-    put("soil.csv", columns_to_csv(soil_cols))
+    put("soil.csv", columns_to_csv(soil_cols, digits=SAMPLE_DIGITS))  # independent of the bores
     if getattr(data, "specs", None) is not None:
         from .specs_figures import write_specs_tables
 
         write_specs_tables(data, folder, put)
     if data.simulation is not None:
-        put("simulation.csv", columns_to_csv(_sim_columns(data)))
+        put("simulation.csv", simulation_csv(data))
     return files
 
 
+#: the bores of the all-numeric sampled files (stated in summary.md and summary.json, not in a column)
+SAMPLED_FILE_BORES = {"timeseries": "sized", "simulation.csv": "design", "soil.csv": None}
+
+
+def simulation_csv(data: ReportData) -> str:
+    """simulation.csv: the coupled simulation runs the design's own bores."""
+    return columns_to_csv(_sim_columns(data), digits=SAMPLE_DIGITS)
+
+
 def _write_timeseries(data: ReportData, folder: Path) -> list[str]:
+    """timeseries/<load>-<CASE>.csv at the sized bores (none with ``--timeseries none``)."""
+    if data.timeseries == "none":
+        return []
     (folder / "timeseries").mkdir()
     files = []
     for (load, case), cols in data.series.items():
         name = f"timeseries/{load}-{case}.csv"
-        _write_text(folder / name, columns_to_csv(cols, timeseries_columns(cols)))
+        _write_text(folder / name, columns_to_csv(cols, timeseries_columns(cols), digits=SAMPLE_DIGITS))
         files.append(name)
     return files
-
-
