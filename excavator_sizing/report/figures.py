@@ -86,21 +86,23 @@ def _case_panels(path, series: dict, load: str, featured: str, quantity: str, la
         panels.append(extra_panel[:2])
     for k, (ax, (col, ylabel)) in enumerate(zip(axes, panels)):
         factor, unit = _scale(col)
-        for (ld, case), cols in series.items():
-            if ld != load or case == featured:
-                continue
-            ax.plot(cols["time_s"], np.asarray(cols[col]) * factor, lw=0.7, color="0.7", zorder=1)
         cols = series[(load, featured)]
-        ax.plot(cols["time_s"], np.asarray(cols[col]) * factor, lw=1.8, color="C0", zorder=3, label=f"case {featured}")
+        t = np.asarray(cols["time_s"])
+        others = [np.interp(t, np.asarray(c["time_s"]), np.asarray(c[col], float)) * factor
+                  for (ld, case), c in series.items() if ld == load and case != featured]
+        if others:  # the other cases as one faint band: their envelope at each instant
+            stack = np.vstack(others)
+            ax.fill_between(t, stack.min(axis=0), stack.max(axis=0), color="C0", alpha=0.15, lw=0, zorder=1,
+                            label=f"envelope of the other {len(others)} cases")
+        ax.plot(t, np.asarray(cols[col]) * factor, lw=1.8, color="C0", zorder=3, label=f"case {featured}")
         if extra_panel and k == n - 1 and len(extra_panel) > 2:
             for extra_col, extra_label, colour in extra_panel[2]:
                 f2, _ = _scale(extra_col)
-                ax.plot(cols["time_s"], np.asarray(cols[extra_col]) * f2, lw=1.4, color=colour, zorder=3, label=extra_label)
+                ax.plot(t, np.asarray(cols[extra_col]) * f2, lw=1.4, color=colour, zorder=3, label=extra_label)
         for line in (hlines or {}).get(k, ()):
             value, text, colour = line
             ax.axhline(value, color=colour, lw=1.0, ls="--", zorder=2, label=text)
         ax.set_ylabel(f"{ylabel} [{unit}]")
-    axes[0].plot([], [], lw=0.7, color="0.7", label="other cases")
     axes[0].legend(loc="best")
     if extra_panel:
         axes[-1].legend(loc="best")
@@ -169,26 +171,26 @@ def _featured_torques(data, path, load, case, title):
 def _power_figure(data, path, series, load, case, cycle_time, title):
     rated = data.design.engine.rated_power_w * 1e-3
     _case_panels(path, series, load, case, "power_W", "power", title,
-                 extra_panel=("total_power_W", "total power", [("pump_power_W", "pump shaft power p_s Q / eta", "C3")]),
+                 extra_panel=("total_power_W", "total power", [("pump_power_W", "pump shaft power p_s Q / eta, sized bores", "C3")]),
                  hlines={3: [(rated, f"engine rating {rated:.2f} kW", "k")]})
 
 
 def plot_power_free_initial(data, path):
     t = data.result.initial_cycle_time_s
     _power_figure(data, path, data.initial, "free", data.free_case, t,
-                  f"Joint powers in free space at the initial {t:g} s cycle (thesis Fig 6.12)")
+                  f"Joint powers in free space at the initial {t:g} s cycle; pump power: sized bores (thesis Fig 6.12)")
 
 
 def plot_power_digging_initial(data, path):
     t = data.result.initial_cycle_time_s
     _power_figure(data, path, data.initial, "digging", data.dig_case, t,
-                  f"Joint powers digging at the initial {t:g} s cycle (thesis Fig 6.13)")
+                  f"Joint powers digging at the initial {t:g} s cycle; pump power: sized bores (thesis Fig 6.13)")
 
 
 def plot_power_digging_final(data, path):
     t = data.result.cycle_time_s
     _power_figure(data, path, data.series, "digging", data.dig_case, t,
-                  f"Joint powers digging at the {t:g} s cycle (thesis Fig 6.14)")
+                  f"Joint powers digging at the {t:g} s cycle; pump power: sized bores (thesis Fig 6.14)")
 
 
 def plot_forces_free(data, path):
@@ -222,19 +224,19 @@ def plot_valve_dp_design_bores(data, path):
 def plot_dp_sized_bores(data, path):
     bores = ", ".join(f"{b*1e3:.1f}" for b in data.catalogue_bores_m)
     _case_panels(path, data.series, "digging", data.dig_case, "pressure_drop_Pa", "cylinder dp",
-                 f"Cylinder pressure drops digging, catalogue bores {bores} mm (thesis Fig 6.20)", hlines=_supply_lines(data))
+                 f"Cylinder pressure drops digging, sized (catalogue) bores {bores} mm (thesis Fig 6.20)", hlines=_supply_lines(data))
 
 
 def plot_valve_dp_sized_bores(data, path):
     bores = ", ".join(f"{b*1e3:.1f}" for b in data.catalogue_bores_m)
     _case_panels(path, data.series, "digging", data.dig_case, "valve_drop_Pa", "valve dp",
-                 f"Valve pressure drops digging, catalogue bores {bores} mm (thesis Fig 6.21)",
+                 f"Valve pressure drops digging, sized (catalogue) bores {bores} mm (thesis Fig 6.21)",
                  hlines={k: [(0.0, "no pressure left", "C3")] for k in range(3)})
 
 
 def plot_bore_curves(data, path):
     """Peak required pressure against bore, one panel per cylinder (thesis Fig 6.19)."""
-    fig, axes = _figure(7.5, 7.6, 3)
+    fig, axes = _figure(7.5, 7.8, 3, title_lines=2)
     ps = data.design.pump.supply_pressure_pa * 1e-6
     for ax, j, row in zip(axes, JOINTS, data.result.cylinders):
         c = data.result.bore_curves[j]
@@ -245,12 +247,16 @@ def plot_bore_curves(data, path):
         ax.axhline(ps, color="C3", lw=1.0, ls="--", label=f"supply pressure {ps:g} MPa")
         if row.get("optimal_bore_mm") is not None and math.isfinite(row["optimal_bore_mm"]):
             ax.axvline(row["optimal_bore_mm"], color="k", lw=0.8, ls=":", label=f"optimal {row['optimal_bore_mm']:.1f} mm")
-        ax.axvline(row["catalogue_bore_mm"], color="C2", lw=1.0, label=f"catalogue {row['catalogue_bore_mm']:.2f} mm")
+        ax.axvline(row["catalogue_bore_mm"], color="C2", lw=1.4, label=f"sized (catalogue) {row['catalogue_bore_mm']:.2f} mm")
+        if row.get("design_bore_mm") is not None:
+            ax.axvline(row["design_bore_mm"], color="C4", lw=1.4, ls="--",
+                       label=f"design {row['design_bore_mm']:.2f} mm (what check judges)")
         ax.set_ylim(0, 3 * ps)
         ax.set_xlabel(f"{j} bore [mm]")
         ax.set_ylabel("peak |dp| [MPa]")
         ax.legend(loc="upper right")
-    fig.suptitle("Peak cylinder pressure against bore over the sizing envelope (thesis Fig 6.19)")
+    fig.suptitle("Peak cylinder pressure against bore over the sizing envelope (thesis Fig 6.19)\n"
+                 "the design's own bores and the sized catalogue bores marked")
     _save(fig, path)
 
 
@@ -259,7 +265,7 @@ def plot_flows(data, path):
     max_flow = data.design.pump.max_flow_m3_s * 6e4
     valve_flow = data.design.valves.max_flow_m3_s * 6e4
     _case_panels(path, data.series, "digging", data.dig_case, "flow_m3_s", "flow",
-                 f"Flows to the cylinders digging, case {data.dig_case} (thesis Fig 6.22)",
+                 f"Flows to the cylinders digging, case {data.dig_case}, sized bores (thesis Fig 6.22)",
                  extra_panel=("total_flow_m3_s", "total pump flow"),
                  hlines={3: [(max_flow, f"pump rating {max_flow:g} L/min", "C3")],
                          **{k: [(valve_flow, f"valve rating {valve_flow:g} L/min", "C1"),
@@ -333,6 +339,8 @@ def plot_valve_digging_sized(data, path):
                   "(thesis Fig 6.26)", data.series)
 
 
+BASE_COLOUR = "C5"  # the machine frame (base link A-E): not the black of a cylinder rod
+GROUND_COLOUR = "#7a5c3a"
 PIN_LABELS = {"boom_barrel": "E", "boom_rod": "B", "arm_barrel": "I", "arm_rod": "F", "bucket_barrel": "J"}
 
 
@@ -367,7 +375,8 @@ def _draw_pose(ax, design, pts, k, bodies, colours):
         for a, b in (("L", "K"), ("K", "G")):
             ax.plot([pts[a][k][0], pts[b][k][0]], [pts[a][k][1], pts[b][k][1]], color="0.35", lw=1.8)
     base = [n for n in ("A", "boom_barrel") if n in pts]
-    ax.plot([pts[n][k][0] for n in base], [pts[n][k][1] for n in base], color="k", lw=3.0)
+    ax.plot([pts[n][k][0] for n in base], [pts[n][k][1] for n in base], color=BASE_COLOUR, lw=4.0,
+            solid_capstyle="round", zorder=2)
     for j in JOINTS:
         cyl = getattr(design.cylinders, j)
         p0, p1 = pts[f"{j}_barrel"][k], pts[f"{j}_rod"][k]
@@ -376,7 +385,8 @@ def _draw_pose(ax, design, pts, k, bodies, colours):
         barrel_end = p0 + u * min(length, cyl.closed_length_m - cyl.bracket_rod_m)
         ax.plot([p0[0], barrel_end[0]], [p0[1], barrel_end[1]], color="C3", lw=5.5, solid_capstyle="butt", alpha=0.85)
         ax.plot([barrel_end[0], p1[0]], [barrel_end[1], p1[1]], color="0.15", lw=1.8)
-    names = sorted({n for ns in bodies.values() for n in ns} | ({"K"} if design.linkage is not None else set()))
+    names = sorted({n for ns in bodies.values() for n in ns} | ({"K"} if design.linkage is not None else set())
+                   | {n for n in ("A", "boom_barrel") if n in pts})
     xy = np.array([pts[n][k] for n in names])
     ax.plot(xy[:, 0], xy[:, 1], "o", ms=4, mfc="white", mec="k", mew=0.9, zorder=5)
     for n in names:
@@ -406,10 +416,15 @@ def plot_arm(data, path):
     panel_h = float(np.clip(panel_w * span[1] / span[0], 2.0, 6.0))
     width, height = 2 * panel_w + 1.3, 2 * panel_h + 2.0
     fig = _mpl()((width, height))
-    fig.subplots_adjust(left=0.9 / width, right=1 - 0.25 / width, bottom=0.55 / height, top=1 - 1.15 / height,
+    fig.subplots_adjust(left=0.9 / width, right=1 - 0.25 / width, bottom=0.55 / height, top=1 - 1.4 / height,
                         wspace=0.15, hspace=0.3 / panel_h * 1.6)
     axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
+    ground_y = float(pts["boom_barrel"][0][1]) if "boom_barrel" in pts else None
+    lo[1] = min(lo[1], ground_y) if ground_y is not None else lo[1]
     for ax, k, i in zip(axes, range(len(idx)), idx):
+        if ground_y is not None:  # the design gives no ground height: drawn at the frame's lowest pin, E
+            ax.axhline(ground_y, color=GROUND_COLOUR, lw=1.2, zorder=0)
+            ax.axhspan(lo[1] - 10 * pad, ground_y, color=GROUND_COLOUR, alpha=0.08, lw=0, zorder=0)
         ax.plot(tip[:, 0], tip[:, 1], color="0.55", lw=0.9, ls="--", label="tip path")
         _draw_pose(ax, design, pts, k, bodies, colours)
         ax.set_title(f"t = {t[i]:.2f} s: theta = " + ", ".join(f"{np.degrees(v):.1f}" for v in q_all[i]) + " deg")
@@ -424,21 +439,26 @@ def plot_arm(data, path):
     handles.append(axes[0].plot([], [], color="C3", lw=5.5, label="cylinder barrel")[0])
     handles.append(axes[0].plot([], [], color="0.15", lw=1.8, label="cylinder rod")[0])
     handles.append(axes[0].plot([], [], color="0.55", lw=0.9, ls="--", label="tip path")[0])
-    fig.legend(handles=handles, loc="upper center", ncol=6, bbox_to_anchor=(0.5, 1 - 0.62 / height), frameon=False)
+    handles.insert(3, axes[0].plot([], [], color=BASE_COLOUR, lw=4.0, label="base (frame) A-E")[0])
+    if ground_y is not None:
+        handles.append(axes[0].plot([], [], color=GROUND_COLOUR, lw=1.2,
+                                    label="ground, assumed at pin E (the design gives no ground height)")[0])
+    fig.legend(handles=handles, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1 - 0.55 / height), frameon=False)
     fig.suptitle(f"{design.title}\nthe arm, its pins and cylinders in four poses of digging case {data.dig_case} "
                  f"({data.result.cycle_time_s:g} s cycle)", y=1 - 0.08 / height, va="top")
     _save(fig, path)
 
 
-def _sim_grid(data, path, title, left, right=None):
-    """Per cylinder one row; ``left``/``right``: (column suffix, label, factor, unit) per panel column."""
+def _sim_grid(data, path, title, left, right=None, titles=()):
+    """Per cylinder one row; ``left``/``right``: (column suffix, label, factor, unit) per panel column;
+    ``titles``: one title per panel column."""
     cols = _sim_columns(data)
     t = np.asarray(cols["time_s"])
     ncols = 1 if right is None else 2
-    width, height = 7.5 if ncols == 1 else 9.0, 7.2
+    width, height = 7.5 if ncols == 1 else 9.0, 7.5
     fig = _mpl()((width, height))
-    fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - 0.46 / height,
-                        hspace=0.12 * 3 / (height - 0.96), wspace=0.3)
+    fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - 0.75 / height,
+                        hspace=0.12 * 3 / (height - 1.25), wspace=0.3)
     axes = np.asarray(fig.subplots(3, ncols, sharex=True)).reshape(3, ncols)
     for i, j in enumerate(JOINTS):
         for k, spec in enumerate((left, right)[:ncols]):
@@ -450,6 +470,8 @@ def _sim_grid(data, path, title, left, right=None):
             ax.set_ylabel(f"{j} [{spec[0][3]}]")
             if len(spec) > 1:
                 ax.legend(loc="best")
+    for k, text in enumerate(titles[:ncols]):
+        axes[0, k].set_title(text)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle(title)
@@ -457,28 +479,35 @@ def _sim_grid(data, path, title, left, right=None):
 
 
 def plot_sim_commands(data, path):
-    """Valve commands of the coupled simulation (thesis Fig 7.4)."""
+    """Valve commands of the coupled simulation (thesis Fig 7.4): one panel per valve, each on the
+    range of its own command (no line hides another)."""
     cols = _sim_columns(data)
-    fig, ax = _figure(7.0, 4.0)
-    for j in JOINTS:
-        ax.plot(cols["time_s"], cols[f"{j}_spool_opening"], lw=1.4, label=j)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("valve opening fraction [-]")
-    ax.set_ylim(-1.1, 1.1)
-    ax.legend(loc="best")
-    ax.set_title(f"Valve commands, scenario {getattr(data.simulation, 'scenario_name', '')} (thesis Fig 7.4)")
+    fig, axes = _figure(7.0, 5.8, 3, sharex=True, title_lines=2)
+    t = np.asarray(cols["time_s"])
+    for ax, j, colour in zip(axes, JOINTS, ("C0", "C2", "C1")):
+        u = np.asarray(cols[f"{j}_spool_opening"], float)
+        top = max(float(np.max(np.abs(u))), 1e-3) * 1.2
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.plot(t, u, lw=1.6, color=colour)
+        ax.set_ylim(-top, top)
+        ax.set_ylabel(f"{j} opening [-]")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"Valve commands, scenario {getattr(data.simulation, 'scenario_name', '')}, design bores "
+                 "(thesis Fig 7.4)\nspool opening as a fraction of full open, + extends the cylinder")
     _save(fig, path)
 
 
 def plot_sim_joints(data, path):
     deg = 180 / math.pi
-    _sim_grid(data, path, "Simulated joint displacement and angular velocity (thesis Fig 7.5)",
-              [("angle_rad", "angle", deg, "deg")], [("rate_rad_s", "rate", deg, "deg/s")])
+    _sim_grid(data, path, "Simulated joint displacement and angular velocity, design bores (thesis Fig 7.5)",
+              [("angle_rad", "angle", deg, "deg")], [("rate_rad_s", "rate", deg, "deg/s")],
+              titles=("joint angle theta [deg]", "joint angular velocity [deg/s]"))
 
 
 def plot_sim_pistons(data, path):
-    _sim_grid(data, path, "Simulated piston displacement and velocity (thesis Fig 7.6)",
-              [("piston_position_m", "position", 1e3, "mm")], [("piston_velocity_m_s", "velocity", 1.0, "m/s")])
+    _sim_grid(data, path, "Simulated piston displacement and velocity, design bores (thesis Fig 7.6)",
+              [("piston_position_m", "position", 1e3, "mm")], [("piston_velocity_m_s", "velocity", 1.0, "m/s")],
+              titles=("piston displacement [mm]", "piston velocity [m/s]"))
 
 
 def plot_sim_flows(data, path):
@@ -495,12 +524,12 @@ def plot_sim_flows(data, path):
     axes[1].set_ylabel("total flow [L/min]")
     axes[1].set_xlabel("time [s]")
     axes[1].legend(loc="best")
-    fig.suptitle("Simulated flows (thesis Fig 7.7)")
+    fig.suptitle("Simulated flows, design bores (thesis Fig 7.7)")
     _save(fig, path)
 
 
 def plot_sim_pressures(data, path):
-    _sim_grid(data, path, "Simulated head and rod side pressures (thesis Fig 7.8)",
+    _sim_grid(data, path, "Simulated head and rod side pressures, design bores (thesis Fig 7.8)",
               [("head_pressure_Pa", "head side p_A", 1e-6, "MPa"), ("rod_pressure_Pa", "rod side p_B", 1e-6, "MPa")])
 
 
@@ -513,29 +542,29 @@ PLOTS = (
     ("fig6-09-torques-free-REE.png", "Joint torques in free space, case REE", "6.9", "plot_torques_free_ree"),
     ("fig6-10-torques-free-ERR.png", "Joint torques in free space, case ERR", "6.10", "plot_torques_free_err"),
     ("fig6-11-torques-digging.png", "Joint torques digging", "6.11", "plot_torques_digging"),
-    ("fig6-12-power-free-initial.png", "Joint powers in free space, initial cycle time", "6.12", "plot_power_free_initial"),
-    ("fig6-13-power-digging-initial.png", "Joint powers digging, initial cycle time", "6.13", "plot_power_digging_initial"),
-    ("fig6-14-power-digging.png", "Joint powers digging, design cycle time", "6.14", "plot_power_digging_final"),
+    ("fig6-12-power-free-initial.png", "Joint powers in free space, initial cycle time (pump power: sized bores)", "6.12", "plot_power_free_initial"),
+    ("fig6-13-power-digging-initial.png", "Joint powers digging, initial cycle time (pump power: sized bores)", "6.13", "plot_power_digging_initial"),
+    ("fig6-14-power-digging.png", "Joint powers digging, design cycle time (pump power: sized bores)", "6.14", "plot_power_digging_final"),
     ("fig6-15-cylinder-forces-free.png", "Cylinder forces in free space", "6.15", "plot_forces_free"),
     ("fig6-16-cylinder-forces-digging.png", "Cylinder forces digging", "6.16", "plot_forces_digging"),
     ("fig6-17-cylinder-dp-design-bores.png", "Cylinder pressure drops, design bores", "6.17", "plot_dp_design_bores"),
     ("fig6-18-valve-dp-design-bores.png", "Valve pressure drops, design bores", "6.18", "plot_valve_dp_design_bores"),
-    ("fig6-19-peak-pressure-vs-bore.png", "Peak pressure against bore", "6.19", "plot_bore_curves"),
-    ("fig6-20-cylinder-dp-sized-bores.png", "Cylinder pressure drops, catalogue bores", "6.20", "plot_dp_sized_bores"),
-    ("fig6-21-valve-dp-sized-bores.png", "Valve pressure drops, catalogue bores", "6.21", "plot_valve_dp_sized_bores"),
-    ("fig6-22-flows.png", "Flows to the cylinders and total pump flow", "6.22", "plot_flows"),
-    ("fig6-23-valve-free-design-ports.png", "Valve dp-Q demand against the characteristic, free space, design ports", "6.23", "plot_valve_free_design"),
-    ("fig6-24-valve-digging-design-ports.png", "Valve dp-Q demand against the characteristic, digging, design ports", "6.24", "plot_valve_digging_design"),
-    ("fig6-25-valve-free-sized-ports.png", "Valve dp-Q demand against the characteristic, free space, sized ports", "6.25", "plot_valve_free_sized"),
-    ("fig6-26-valve-digging-sized-ports.png", "Valve dp-Q demand against the characteristic, digging, sized ports", "6.26", "plot_valve_digging_sized"),
+    ("fig6-19-peak-pressure-vs-bore.png", "Peak pressure against bore, design and sized bores marked", "6.19", "plot_bore_curves"),
+    ("fig6-20-cylinder-dp-sized-bores.png", "Cylinder pressure drops, sized bores", "6.20", "plot_dp_sized_bores"),
+    ("fig6-21-valve-dp-sized-bores.png", "Valve pressure drops, sized bores", "6.21", "plot_valve_dp_sized_bores"),
+    ("fig6-22-flows.png", "Flows to the cylinders and total pump flow, sized bores", "6.22", "plot_flows"),
+    ("fig6-23-valve-free-design-ports.png", "Valve dp-Q demand against the characteristic, free space, design bores and ports", "6.23", "plot_valve_free_design"),
+    ("fig6-24-valve-digging-design-ports.png", "Valve dp-Q demand against the characteristic, digging, design bores and ports", "6.24", "plot_valve_digging_design"),
+    ("fig6-25-valve-free-sized-ports.png", "Valve dp-Q demand against the characteristic, free space, sized bores and ports", "6.25", "plot_valve_free_sized"),
+    ("fig6-26-valve-digging-sized-ports.png", "Valve dp-Q demand against the characteristic, digging, sized bores and ports", "6.26", "plot_valve_digging_sized"),
     ("arm-poses.png", "The arm, its pins and cylinders in several poses", "3.1, 5.2-5.6", "plot_arm"),
 )
 SIMULATION_PLOTS = (
-    ("fig7-04-sim-valve-commands.png", "Simulation: valve commands", "7.4", "plot_sim_commands"),
-    ("fig7-05-sim-joints.png", "Simulation: joint displacements and angular velocities", "7.5", "plot_sim_joints"),
-    ("fig7-06-sim-pistons.png", "Simulation: piston displacements and velocities", "7.6", "plot_sim_pistons"),
-    ("fig7-07-sim-flows.png", "Simulation: flows to the cylinders and total flow", "7.7", "plot_sim_flows"),
-    ("fig7-08-sim-pressures.png", "Simulation: head and rod side pressures", "7.8", "plot_sim_pressures"),
+    ("fig7-04-sim-valve-commands.png", "Simulation (design bores): valve commands", "7.4", "plot_sim_commands"),
+    ("fig7-05-sim-joints.png", "Simulation (design bores): joint displacements and angular velocities", "7.5", "plot_sim_joints"),
+    ("fig7-06-sim-pistons.png", "Simulation (design bores): piston displacements and velocities", "7.6", "plot_sim_pistons"),
+    ("fig7-07-sim-flows.png", "Simulation (design bores): flows to the cylinders and total flow", "7.7", "plot_sim_flows"),
+    ("fig7-08-sim-pressures.png", "Simulation (design bores): head and rod side pressures", "7.8", "plot_sim_pressures"),
 )
 
 
