@@ -472,3 +472,15 @@ def test_console_script_interrupted_by_a_signal(tmp_path):
             time.sleep(0.1)
         else:
             pytest.fail(f"worker processes are still running after {sig.name}")
+
+
+def test_report_timeseries_option_is_checked_before_any_work(tmp_path):
+    from click.testing import CliRunner
+
+    from excavator_sizing.cli import main
+
+    res = CliRunner().invoke(main, ["report", "--timeseries", "some", "--out", str(tmp_path / "r")])
+    assert res.exit_code == 2 and "--timeseries" in res.output
+    assert list(tmp_path.iterdir()) == []
+    help_text = CliRunner().invoke(main, ["report", "--help"]).output
+    assert "--timeseries [full|none]" in help_text

@@ -19,6 +19,10 @@ One implementation shared by ``excavator-size report`` and ``excavator-size simu
   no target for that instant; the next run restores the complete old report from the ``old``
   folder before it starts. (A symlink target swapped by ``rename`` would be atomic, but would turn
   ``--out`` into a symlink, which this tool refuses as a target.)
+- Whether an owner still runs is read with ``kill(pid, 0)`` and, on Linux, the start time in
+  ``/proc/<pid>/stat`` (a reused pid is not the owner; a zombie holds nothing). On Windows, where
+  that call would signal the process, no folder is taken for stale. Temporary folders of versions
+  before this one (``.tmp-<name>-<random>``, no pid) are left alone.
 """
 
 from __future__ import annotations
@@ -112,6 +116,8 @@ def _owner_alive(owner: dict) -> bool:
     if not isinstance(pid, int) or pid <= 0:
         return False
     if pid == os.getpid():
+        return True
+    if os.name == "nt":  # os.kill(pid, 0) would send CTRL_C_EVENT there: keep the folder (cannot tell)
         return True
     try:
         os.kill(pid, 0)
