@@ -20,14 +20,14 @@ The folder is a contract (spreadsheets and scripts read it)::
 
     <report>/
       .excavator-size-report         marker: this folder is a report of this tool (JSON)
-      summary.json                   verdict, sizes, margins, flags, assumptions, tool version, design hash
+      summary.json                   verdict, both sets of bores, sizes, margins, flags, assumptions, tool version, design hash
       summary.md                     human index with the plots embedded and the thesis comparison
-      sweep.csv                      one row per motion case and load: peak |torque| per joint, peak powers, critical
+      sweep.csv                      one row per bores set, motion case and load: peak |torque| per joint, peak powers, critical
       sizing.csv                     one row per cylinder: peak forces, optimal and catalogue bores (mm, in), ports, buckling
-      power.csv                      one row per power basis: peaks, engine rating, margin, minimum cycle time
+      power.csv                      one row per power basis and bores set: peaks, engine rating, margin, minimum cycle time
       limits.csv                     one row per limit of the CI gate (excavator-size check), with its margin
       flags.csv                      one row per flag raised by the sizing
-      thesis_comparison.csv          quantity, unit, thesis, tool, relative_difference, reason
+      thesis_comparison.csv          quantity, unit, thesis, tool, bores, relative_difference_percent, reason
       soil.csv                       N-factors against the slip angle
       lift_capacity.csv              ISO 10567 lift capacity per bucket-pin position (spec sheet; with [machine])
       pin_loads.csv                  peak force per pin over every load case, minimum pin diameter (spec sheet)
@@ -35,13 +35,15 @@ The folder is a contract (spreadsheets and scripts read it)::
       timeseries/<load>-<CASE>.csv   one row per time sample (columns: TIMESERIES_COLUMNS, then extras)
       plots/*.png                    one figure per thesis figure (PLOTS), and the arm in several poses
 
-CSV files are UTF-8, comma separated, with a header row and no index column; numbers are written
-with ``repr`` (the shortest text that reads back to the same double), booleans as true/false,
-missing values as empty cells. Time series are at the catalogue bores the sizing chose.
+CSV files are UTF-8, comma separated, with a header row and no index column; numbers at 9
+significant digits in the row tables and 6 in the sampled files, shortest form, no float noise
+(:mod:`excavator_sizing.formatting`), margins in percent (``*_percent``), booleans as true/false,
+missing values as empty cells. Every row table names its bores (``design`` or ``sized``) in a
+``bores`` column; the time series are at the sized catalogue bores, the simulation at the design's.
 
-Writing is atomic: everything goes into a temporary folder beside the target (``.tmp-<name>-*``),
-which is renamed into place only when complete. An interrupted run removes its temporary folder and
-leaves the previous report as it was; an existing folder without the marker is never touched.
+Writing is atomic and a killed run leaves nothing behind (:mod:`.folder`, :mod:`.workers`): the
+content goes into a temporary folder beside the target, which replaces the previous report in one
+step only when complete; an existing folder without the marker is never touched.
 """
 
 from __future__ import annotations
