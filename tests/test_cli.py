@@ -484,3 +484,16 @@ def test_report_timeseries_option_is_checked_before_any_work(tmp_path):
     assert list(tmp_path.iterdir()) == []
     help_text = CliRunner().invoke(main, ["report", "--help"]).output
     assert "--timeseries [full|none]" in help_text
+
+
+def test_text_tables_write_one_number_format_per_column():
+    """`sweep` and `size` text tables: no thousands separators, the same decimals down a column,
+    margins in percent with [%] in the header."""
+    out = run("sweep", env={"COLUMNS": "400"}).stdout
+    rows = [[c.strip() for c in ln.split("│")[1:-1]] for ln in out.splitlines() if ln.startswith("│")]
+    assert rows and not any("," in c for r in rows for c in r)
+    for k in range(len(rows[0])):
+        cells = [r[k] for r in rows if re.fullmatch(r"[-+]?\d+(\.\d+)?", r[k])]
+        assert len({len(c.split(".")[1]) if "." in c else 0 for c in cells}) <= 1, [r[k] for r in rows]
+    size_out = run("size").stdout
+    assert "margin [%]" in size_out
