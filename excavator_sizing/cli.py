@@ -202,12 +202,15 @@ def _rows(rows) -> list[dict]:
 
 
 def _cell_csv(v) -> str:
+    """One CSV cell, as the report writes it: 9 significant digits, no float noise (formatting.csv_number)."""
     if v is None:
         return ""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
-        return repr(v)
+        from .formatting import csv_number
+
+        return csv_number(v) if math.isfinite(v) else ""
     return str(v)
 
 

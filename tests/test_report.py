@@ -7,6 +7,7 @@ writing mechanics (interruption, refusal, replacement) run with a reduced plot l
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 import shutil
@@ -537,3 +538,17 @@ def test_timeseries_none_leaves_them_out(tmp_path, design, sized, small_plots):
     assert "left out (`--timeseries none`)" in (folder / "summary.md").read_text()
     with pytest.raises(report.ReportError, match="--timeseries"):
         report.write_report(design, sized, tmp_path / "r2", timeseries="some")
+
+
+def test_sweep_command_csv_is_the_design_rows_of_the_report_sweep(generated):
+    """`excavator-size sweep --format csv` and the report's sweep.csv agree value for value for the
+    same (design) bores: the same text, cell for cell."""
+    from click.testing import CliRunner
+
+    from excavator_sizing.cli import main
+
+    cli = pd.read_csv(io.StringIO(CliRunner().invoke(main, ["sweep", "--format", "csv"]).stdout), dtype=str)
+    ours = pd.read_csv(generated / "sweep.csv", dtype=str)
+    ours = ours[ours["bores"] == "design"].drop(columns="bores").reset_index(drop=True)
+    assert list(cli.columns) == list(ours.columns)
+    pd.testing.assert_frame_equal(cli, ours)
