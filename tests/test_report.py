@@ -552,3 +552,13 @@ def test_sweep_command_csv_is_the_design_rows_of_the_report_sweep(generated):
     ours = ours[ours["bores"] == "design"].drop(columns="bores").reset_index(drop=True)
     assert list(cli.columns) == list(ours.columns)
     pd.testing.assert_frame_equal(cli, ours)
+
+
+def test_nested_values_flow_into_csv_columns_without_per_column_code():
+    """A field the library adds later (a remedy object, a list) becomes plain CSV columns."""
+    row = {"id": "engine_power", "margin": -0.5, "remedy": {"key": "engine.rated_power_hp", "value": 17.5, "text": "x"},
+           "cases": ["EEE", "ERR"]}
+    flat = report.tables.flatten(report.with_bores([row], "design")[0])
+    assert flat == {"bores": "design", "id": "engine_power", "margin_percent": -50.0,
+                    "remedy_key": "engine.rated_power_hp", "remedy_value": 17.5, "remedy_text": "x", "cases": "EEE;ERR"}
+    assert report.rows_to_csv([flat]).splitlines()[1] == "design,engine_power,-50,engine.rated_power_hp,17.5,x,EEE;ERR"

@@ -172,6 +172,20 @@ def _sim_columns(data: ReportData) -> dict:
 # ----------------------------------------------------------------------------- writing
 
 
+def flatten(row: dict) -> dict:
+    """A CSV row from a row with nested values: ``{"remedy": {"key": k, "value": v}}`` becomes the
+    columns ``remedy_key``, ``remedy_value`` (any depth); lists become ``;``-joined text."""
+    out = {}
+    for k, v in row.items():
+        if isinstance(v, dict):
+            out.update({f"{k}_{sk}": sv for sk, sv in flatten(v).items()})
+        elif isinstance(v, (list, tuple)):
+            out[k] = ";".join(_cell(x) for x in v)
+        else:
+            out[k] = v
+    return out
+
+
 #: columns of power.csv that do not depend on the bores (both rows of a basis carry them)
 POWER_SHARED = ("gated", "cycle_time_s", "initial_cycle_time_s", "engine_rated_W")
 
@@ -205,6 +219,7 @@ def _write_tables(data: ReportData, folder: Path) -> list[str]:
         files.append(name)
 
     for name, (rows, first) in table_rows(data).items():
+        rows = [flatten(r) for r in rows]
         put(name, rows_to_csv(rows, _columns(rows, first) or list(first)))
     curve = r.soil_curve
     soil_cols = {"beta_rad": curve["beta_rad"], "beta_deg": np.degrees(curve["beta_rad"]),
