@@ -455,10 +455,11 @@ def _sim_grid(data, path, title, left, right=None, titles=()):
     cols = _sim_columns(data)
     t = np.asarray(cols["time_s"])
     ncols = 1 if right is None else 2
-    width, height = 7.5 if ncols == 1 else 9.0, 7.5
+    top = 0.75 if titles else 0.46
+    width, height = 7.5 if ncols == 1 else 9.0, 7.2 + (top - 0.46)
     fig = _mpl()((width, height))
-    fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - 0.75 / height,
-                        hspace=0.12 * 3 / (height - 1.25), wspace=0.3)
+    fig.subplots_adjust(left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - top / height,
+                        hspace=0.12 * 3 / (height - 0.5 - top), wspace=0.3)
     axes = np.asarray(fig.subplots(3, ncols, sharex=True)).reshape(3, ncols)
     for i, j in enumerate(JOINTS):
         for k, spec in enumerate((left, right)[:ncols]):
