@@ -2,15 +2,15 @@
 and markdown tables, margins in percent. Shared by the CLI's tables and the report; pure Python
 and numpy (importing it stays cheap).
 
-- CSV tables (one row per case, cylinder, limit, ...): 9 significant digits in the shortest form
-  (``40.00000000000001`` -> ``40``), no negative zero. Sampled columns (time series, the
-  simulation, curves): 6 significant digits, the precision the model's inputs support (the
-  bundled design's dimensions, masses and forces carry 2-5 digits; 6 keep a guard digit, and sums
-  of columns such as the total power agree to 1e-5), which keeps the full report under 10 MB. In
-  both, in a column of samples a value below 1e-10 of the column's largest magnitude (round-off
-  of a quantity that is zero, such as a rate at rest; 9 digits at the column's scale resolve only 1e-9 of
-  it) is written as 0. 9 digits are more than any
-  input of the model carries (dimensions in mm to 0.01, moduli and densities to 3-4 digits).
+- CSV tables (one row per case, cylinder, limit, ...): each number at 9 significant digits in the
+  shortest form (``40.00000000000001`` -> ``40``; ``14325100`` rather than ``1.43251e+07``;
+  ``6.3933e-5``), never ``-0``. 9 digits are more than any input of the model carries (dimensions in mm to 0.01, moduli
+  and densities to 3-4 digits), so tables compare exactly across platforms to 1e-8.
+- Columns of samples (time series, the simulation, curves): one absolute resolution per column,
+  5 significant digits of the column's largest magnitude (1e-5 to 1e-4 of it: 100 Pa on a
+  14.5 MPa pressure, 0.001 s on a 10 s time axis); a sample below half of it is round-off of zero
+  and written ``0`` (a rate at rest, not ``-2.3e-17``). The inputs of a design carry 2-5 digits, so
+  nothing physical is lost, and the bundled design's full report stays under 10 MB.
 - Text and markdown: one format per column, chosen from the column's values (4 significant digits
   on the largest, the same decimals on every row, no thousands separators; scientific notation for
   columns beyond 1e6 or below 1e-3).
@@ -25,25 +25,56 @@ import math
 import numpy as np
 
 SIGNIFICANT_DIGITS = 9  # row tables
-SAMPLE_DIGITS = 6  # sampled columns (time series, simulation, curves)
-ZERO_FRACTION = 1e-10  # of a column's largest magnitude: below it a sample is round-off of zero
+SAMPLE_DIGITS = 5  # sampled columns (time series, simulation, curves), at each column's scale
 PERCENT_SUFFIX = "_percent"
 
 
-def csv_number(value: float) -> str:
-    """One finite float at 9 significant digits, shortest form, never ``-0``."""
-    text = f"{float(value) + 0.0:.{SIGNIFICANT_DIGITS}g}"
+def _shorter_positional(text: str) -> str:
+    """The shortest spelling of a formatted number: ``1.43251e+07`` -> ``14325100`` (when the plain
+    integer is shorter), ``6.3933e-05`` -> ``6.3933e-5``, ``6.02e+23`` -> ``6.02e23`` (same value;
+    every CSV reader, spreadsheet and ``float()`` reads them)."""
+    if "e" not in text:
+        return text
+    mantissa, exponent = text.split("e")
+    if exponent.startswith("+"):
+        plain = f"{float(text):.0f}"
+        short = f"{mantissa}e{int(exponent)}"
+        return plain if len(plain) <= len(short) else short
+    return f"{mantissa}e{int(exponent)}"
+
+
+def csv_number(value: float, digits: int = SIGNIFICANT_DIGITS) -> str:
+    """One finite float at ``digits`` significant digits, shortest form (``14325100``, not
+    ``1.43251e+07``), never ``-0``."""
+    text = _shorter_positional(f"{float(value) + 0.0:.{digits}g}")
     return "0" if text == "-0" else text
 
 
 def csv_column(values, digits: int = SIGNIFICANT_DIGITS) -> list[str]:
-    """The cells of a column of samples at ``digits`` significant digits (see the module docstring);
-    non-finite values as empty cells."""
+    """The cells of a column of samples, resolved to ``digits`` significant digits of the column's
+    largest magnitude (the same absolute resolution on every row: a sample carries the precision of
+    its column's scale, not more), shortest form; non-finite values as empty cells.
+
+    With ``q = floor(log10(max |x|)) - (digits - 1)`` each value is rounded to a multiple of
+    ``10**q``; a value below half of it is round-off of zero and written ``0``."""
     a = np.asarray(values, dtype=float)
     finite = np.isfinite(a)
     scale = float(np.max(np.abs(a[finite]))) if finite.any() else 0.0
-    a = np.where(np.abs(a) < ZERO_FRACTION * scale, 0.0, a) + 0.0
-    cells = [f"{v:.{digits}g}" for v in a.tolist()]
+    if scale == 0.0:
+        cells = ["0"] * a.size
+    else:
+        q = math.floor(math.log10(scale)) - (digits - 1)
+        unit = 10.0 ** q
+        a = np.where(finite, a, 0.0)
+        mag = np.abs(a)
+        zero = mag < 0.5 * unit
+        a = np.where(~zero & (mag < unit), np.sign(a) * unit, a)  # half a unit or more: one unit
+        mag = np.abs(a)
+        with np.errstate(divide="ignore"):
+            sig = np.floor(np.log10(np.where(zero, 1.0, mag))).astype(int) - q + 1
+        sig = np.clip(sig, 1, digits)
+        cells = ["0" if z else _shorter_positional(f"{v:.{s}g}")
+                 for v, s, z in zip(a.tolist(), sig.tolist(), zero.tolist())]
     if not finite.all():
         cells = [c if ok else "" for c, ok in zip(cells, finite.tolist())]
     return ["0" if c == "-0" else c for c in cells]

@@ -15,16 +15,18 @@ def test_csv_number_is_nine_significant_digits_shortest_without_noise():
     assert fm.csv_number(-0.0) == "0"
     assert fm.csv_number(0.1 + 0.2) == "0.3"
     assert fm.csv_number(1 / 3) == "0.333333333"
-    assert fm.csv_number(6.02214076e23) == "6.02214076e+23"
-    assert fm.csv_number(-1.5e-5) == "-1.5e-05"
+    assert fm.csv_number(6.02214076e23) == "6.02214076e23"
+    assert fm.csv_number(-1.5e-5) == "-1.5e-5"
+    assert fm.csv_number(14325012.3456) == "14325012.3" and fm.csv_number(1.43e7) == "14300000"
     for v in (math.pi, 1e-7 / 3, 12345.678901234, -9.87654321987e-3):
         assert abs(float(fm.csv_number(v)) - v) <= 5e-9 * abs(v)
 
 
-def test_csv_column_writes_round_off_of_zero_as_zero():
-    cells = fm.csv_column(np.array([2.0, 1e-12, -3e-17, -0.0, 0.5, np.nan]), digits=6)
-    assert cells == ["2", "0", "0", "0", "0.5", ""]
+def test_csv_column_has_one_resolution_and_writes_round_off_of_zero_as_zero():
+    cells = fm.csv_column(np.array([2.0, 1e-12, -3e-17, -0.0, 0.5, 0.123456, np.nan]), digits=6)
+    assert cells == ["2", "0", "0", "0", "0.5", "0.12346", ""]  # resolution 1e-5 = 6 digits of 2
     assert fm.csv_column(np.array([1e-12, 2e-12])) == ["1e-12", "2e-12"]  # small but the column's own scale
+    assert fm.csv_column(np.array([-13966012.0, 533713.0, 49.0]), digits=5) == ["-13966000", "534000", "0"]
 
 
 def _decimals(cell: str) -> int:

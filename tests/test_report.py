@@ -103,15 +103,23 @@ def _rounded(values, digits):
     return np.array([float(f"{v:.{digits}e}") for v in np.asarray(values, float)])
 
 
-def test_timeseries_are_the_sizing_numbers_at_six_significant_digits(generated, sized):
-    """Every cell is the sizing's double rounded to 6 significant digits (round-off of zero, below
-    1e-10 of the column's largest magnitude, written as 0)."""
+def test_timeseries_are_the_sizing_numbers_at_five_digits_of_each_column(generated, sized):
+    """Every cell is within half a unit of the sizing's double, the unit being 10**(e - 4) for a
+    column whose largest magnitude is d.ddd x 10**e (5 significant digits at the column's scale),
+    and is a whole number of those units (no float noise, nothing finer)."""
     cols = sized.timeseries[("digging", design_case(sized))]
     df = pd.read_csv(generated / "timeseries" / f"digging-{design_case(sized)}.csv")
     for c in report.TIMESERIES_COLUMNS:
         exact = np.asarray(cols[c], float)
-        expected = np.where(np.abs(exact) < 1e-10 * np.max(np.abs(exact)), 0.0, _rounded(exact, 5))
-        np.testing.assert_array_equal(df[c].to_numpy(float), expected, err_msg=c)
+        written = df[c].to_numpy(float)
+        big = np.max(np.abs(exact))
+        if big == 0:
+            assert np.all(written == 0), c
+            continue
+        unit = 10.0 ** (math.floor(math.log10(big)) - 4)
+        assert np.all(np.abs(written - exact) <= 0.5 * unit * (1 + 1e-9)), c
+        steps = written / unit
+        assert np.all(np.abs(steps - np.round(steps)) < 1e-6), c
 
 
 def design_case(sized):
@@ -241,15 +249,16 @@ def test_spec_sheet_section_agrees_with_the_specs_command(generated, design, cap
     assert s == cli
     lift = pd.read_csv(generated / "lift_capacity.csv")
     ref = sp.lift_capacity(design)
-    np.testing.assert_array_equal(lift["rated_capacity_N"].to_numpy(), ref.rated_n)
-    np.testing.assert_array_equal(lift["reach_m"].to_numpy(), ref.reach_m)
+    assert set(lift["bores"]) == {"design"}
+    np.testing.assert_array_equal(lift["rated_capacity_N"].to_numpy(), _rounded(ref.rated_n, 8))  # 9 digits
+    np.testing.assert_array_equal(lift["reach_m"].to_numpy(), _rounded(ref.reach_m, 8))
     assert lift["limiting"].tolist() == list(ref.limiting)
     pins = pd.read_csv(generated / "pin_loads.csv")
     assert pins["pin"].tolist() == list(sp.PIN_NAMES)
-    np.testing.assert_array_equal(pins["peak_force_N"].to_numpy(), [r["peak_force_N"] for r in cli["pin_loads"]])
+    np.testing.assert_array_equal(pins["peak_force_N"].to_numpy(), _rounded([r["peak_force_N"] for r in cli["pin_loads"]], 8))
     curves = pd.read_csv(generated / "digging_force_curves.csv")
     bucket = curves[curves["curve"] == "bucket"]
-    assert bucket["force_N"].max() == cli["bucket_digging_force_N"]
+    assert bucket["force_N"].max() == _rounded([cli["bucket_digging_force_N"]], 8)[0]
     md = (generated / "summary.md").read_text(encoding="utf-8")
     for p in specs_figures.SPECS_PLOTS:
         assert f"(plots/{p[0]})" in md
@@ -271,8 +280,8 @@ def test_design_without_machine_table_leaves_the_spec_sheet_out(tmp_path, design
 
 def _compare_csv(committed: Path, fresh: Path):
     """Same columns, shape and text; numbers within one unit of the last digit written (rtol 2e-8 for
-    the 9-digit tables, 2e-5 for the 6-digit sampled files: platform round-off can flip the last
-    digit), except the coupled simulation, an adaptive stiff ODE solve (rtol 1e-6) whose step
+    the 9-digit tables; 1e-4 of the column's largest magnitude in the sampled files, written at 5
+    digits of it: platform round-off can flip the last digit), except the coupled simulation, an adaptive stiff ODE solve (rtol 1e-6) whose step
     sequence amplifies round-off: there 1e-5 of each column's range."""
     a = pd.read_csv(committed)
     b = pd.read_csv(fresh)
@@ -286,7 +295,7 @@ def _compare_csv(committed: Path, fresh: Path):
         if numeric(x) and numeric(y) and not pd.api.types.is_bool_dtype(x):
             xa, ya = x.to_numpy(float), y.to_numpy(float)
             scale = float(np.nanmax(np.abs(xa))) if xa.size and np.isfinite(xa).any() else 0.0
-            rtol, atol = (0.0, 1e-5 * scale + 1e-12) if ode else (2e-5, 1e-10 * scale) if sampled else (2e-8, 1e-12)
+            rtol, atol = (0.0, 1e-5 * scale + 1e-12) if ode else (0.0, 1e-4 * scale) if sampled else (2e-8, 1e-12)
             np.testing.assert_allclose(xa, ya, rtol=rtol, atol=atol, equal_nan=True, err_msg=f"{committed.name}:{c}")
         else:
             assert x.fillna("").astype(str).tolist() == y.fillna("").astype(str).tolist(), f"{committed.name}:{c}"
@@ -430,16 +439,17 @@ def test_simulation_failure_becomes_a_note(tmp_path, design, monkeypatch, small_
 
 def test_csv_numbers_carry_nine_significant_digits_without_float_noise():
     values = [0.1, 1 / 3, -2.5e-17, 123456789.123, 0.0, 40.00000000000001, -0.0, 0.1 + 0.2]
-    text = report.columns_to_csv({"x": np.array(values)})
-    cells = text.split("\n")[1:-1]
-    assert cells == ["0.1", "0.333333333", "0", "123456789", "0", "40", "0", "0.3"]
-    assert all(abs(float(c) - v) <= 5e-9 * abs(v) for c, v in zip(cells, values) if abs(v) > 1e-10 * 123456789.123)
+    line = report.rows_to_csv([{f"c{k}": v for k, v in enumerate(values)}]).splitlines()[1]
+    assert line.split(",") == ["0.1", "0.333333333", "-2.5e-17", "123456789", "0", "40", "0", "0.3"]
     assert report.rows_to_csv([{"a": 1 / 3, "b": True, "c": None, "d": "x,y", "e": -0.0, "f": 40.00000000000001}]) == \
         'a,b,c,d,e,f\n0.333333333,true,,"x,y",0,40\n'
+    # a column of samples: one resolution for the column, 9 (default) or 5 digits of its largest value
+    assert report.columns_to_csv({"x": np.array([40.00000000000001, 1 / 3, -3e-17, -0.0])}) == "x\n40\n0.3333333\n0\n0\n"
+    assert report.columns_to_csv({"p": np.array([14325012.3, 533713.2, 12.0])}, digits=5) == "p\n14325000\n534000\n0\n"
     nan_text = report.columns_to_csv({"x": np.array([1.0, math.nan])})
     assert nan_text == "x\n1\n\n"
     assert report.columns_to_csv({"flag": np.array([0, 1])}) == "flag\n0\n1\n"
-    assert report.columns_to_csv({"x": np.array([1 / 3, 2e-7])}, digits=6) == "x\n0.333333\n2e-07\n"
+    assert report.columns_to_csv({"q": np.array([6.3933e-5, 1e-9, 4e-10])}, digits=5) == "q\n6.3933e-5\n1e-9\n0\n"
 
 
 def test_importing_the_report_module_loads_neither_matplotlib_nor_pandas():
@@ -549,9 +559,11 @@ def test_sweep_command_csv_is_the_design_rows_of_the_report_sweep(generated):
 
     cli = pd.read_csv(io.StringIO(CliRunner().invoke(main, ["sweep", "--format", "csv"]).stdout), dtype=str)
     ours = pd.read_csv(generated / "sweep.csv", dtype=str)
-    ours = ours[ours["bores"] == "design"].drop(columns="bores").reset_index(drop=True)
-    assert list(cli.columns) == list(ours.columns)
-    pd.testing.assert_frame_equal(cli, ours)
+    ours = ours[ours["bores"] == "design"].reset_index(drop=True)
+    if "bores" not in cli.columns:
+        ours = ours.drop(columns="bores")
+    assert set(cli.columns) == set(ours.columns)
+    pd.testing.assert_frame_equal(cli, ours[list(cli.columns)])
 
 
 def test_nested_values_flow_into_csv_columns_without_per_column_code():

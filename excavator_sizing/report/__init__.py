@@ -36,7 +36,7 @@ The folder is a contract (spreadsheets and scripts read it)::
       plots/*.png                    one figure per thesis figure (PLOTS), and the arm in several poses
 
 CSV files are UTF-8, comma separated, with a header row and no index column; numbers at 9
-significant digits in the row tables and 6 in the sampled files, shortest form, no float noise
+significant digits in the row tables, 5 of each column's largest value in the sampled files, shortest form, no float noise
 (:mod:`excavator_sizing.formatting`), margins in percent (``*_percent``), booleans as true/false,
 missing values as empty cells. Every row table names its bores (``design`` or ``sized``) in a
 ``bores`` column; the time series are at the sized catalogue bores, the simulation at the design's.

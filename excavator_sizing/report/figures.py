@@ -419,10 +419,16 @@ def plot_arm(data, path):
     fig.subplots_adjust(left=0.9 / width, right=1 - 0.25 / width, bottom=0.55 / height, top=1 - 1.4 / height,
                         wspace=0.15, hspace=0.3 / panel_h * 1.6)
     axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
-    ground_y = float(pts["boom_barrel"][0][1]) if "boom_barrel" in pts else None
-    lo[1] = min(lo[1], ground_y) if ground_y is not None else lo[1]
+    machine = getattr(design, "machine", None)
+    if machine is not None:  # the ground, machine.boom_foot_height_mm below A
+        ground_y, ground_label = -float(machine.boom_foot_height_m), (
+            f"ground, {machine.boom_foot_height_m * 1e3:g} mm below A (machine.boom_foot_height_mm)")
+    elif "boom_barrel" in pts:
+        ground_y, ground_label = float(pts["boom_barrel"][0][1]), "ground, assumed at pin E (no machine.boom_foot_height_mm)"
+    else:
+        ground_y, ground_label = None, ""
     for ax, k, i in zip(axes, range(len(idx)), idx):
-        if ground_y is not None:  # the design gives no ground height: drawn at the frame's lowest pin, E
+        if ground_y is not None and lo[1] - pad <= ground_y <= hi[1] + pad:
             ax.axhline(ground_y, color=GROUND_COLOUR, lw=1.2, zorder=0)
             ax.axhspan(lo[1] - 10 * pad, ground_y, color=GROUND_COLOUR, alpha=0.08, lw=0, zorder=0)
         ax.plot(tip[:, 0], tip[:, 1], color="0.55", lw=0.9, ls="--", label="tip path")
@@ -440,9 +446,8 @@ def plot_arm(data, path):
     handles.append(axes[0].plot([], [], color="0.15", lw=1.8, label="cylinder rod")[0])
     handles.append(axes[0].plot([], [], color="0.55", lw=0.9, ls="--", label="tip path")[0])
     handles.insert(3, axes[0].plot([], [], color=BASE_COLOUR, lw=4.0, label="base (frame) A-E")[0])
-    if ground_y is not None:
-        handles.append(axes[0].plot([], [], color=GROUND_COLOUR, lw=1.2,
-                                    label="ground, assumed at pin E (the design gives no ground height)")[0])
+    if ground_y is not None and lo[1] - pad <= ground_y <= hi[1] + pad:
+        handles.append(axes[0].plot([], [], color=GROUND_COLOUR, lw=1.2, label=ground_label)[0])
     fig.legend(handles=handles, loc="upper center", ncol=4, bbox_to_anchor=(0.5, 1 - 0.55 / height), frameon=False)
     fig.suptitle(f"{design.title}\nthe arm, its pins and cylinders in four poses of digging case {data.dig_case} "
                  f"({data.result.cycle_time_s:g} s cycle)", y=1 - 0.08 / height, va="top")

@@ -320,8 +320,8 @@ def summary_markdown(data: ReportData, plots) -> str:
         lines += [f"### {caption}" + (f" (thesis Fig {fig})" if fig != "-" else ""), "", f"![{caption}](plots/{fname})", ""]
     lines += ["## Files", "",
               "All CSV files: UTF-8, comma separated, dot as the decimal separator, header row, no index column, "
-              "numbers to 9 significant digits in the tables and 6 in the sampled files (time series, simulation, soil "
-              "curve), SI units named in the column headers, margins and relative "
+              "numbers to 9 significant digits in the tables and to 5 digits of each column's largest value in the "
+              "sampled files (time series, simulation, soil curve), SI units named in the column headers, margins and relative "
               "differences in percent (`*_percent`). They open without options in pandas and in spreadsheets "
               "set to a dot-decimal locale (such as English); in a comma-decimal locale (German, French, ...) "
               "import them with `.` as the decimal separator. Every table names its bores in a `bores` column "

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..design import JOINTS
-from .tables import rows_to_csv
+from .tables import flatten, rows_to_csv, with_bores
 
 SPECS_PLOTS = (
     ("specs-working-range.png", "Working range (ISO 7135) over the machine", "-", "plot_working_range"),
@@ -58,11 +58,12 @@ def lift_rows(results) -> list[dict]:
 
 
 def write_specs_tables(data, folder: Path, put) -> None:
-    """lift_capacity.csv, pin_loads.csv and digging_force_curves.csv via ``put(name, text)``."""
+    """lift_capacity.csv, pin_loads.csv and digging_force_curves.csv via ``put(name, text)``; the spec
+    sheet works on the design's own cylinders, so every row says ``bores = design``."""
     res = data.specs
-    put("lift_capacity.csv", rows_to_csv(lift_rows(res)))
-    put("pin_loads.csv", rows_to_csv(res.sheet["pin_loads"]))
-    put("digging_force_curves.csv", rows_to_csv(digging_curve_rows(res)))
+    for name, rows in (("lift_capacity.csv", lift_rows(res)), ("pin_loads.csv", res.sheet["pin_loads"]),
+                       ("digging_force_curves.csv", digging_curve_rows(res))):
+        put(name, rows_to_csv([flatten(r) for r in with_bores(rows, "design")]))
 
 
 # ----------------------------------------------------------------------------- drawings

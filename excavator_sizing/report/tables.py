@@ -104,10 +104,10 @@ def _quote(text: str) -> str:
 
 
 def columns_to_csv(data: dict, columns=None, digits: int = SIGNIFICANT_DIGITS) -> str:
-    """CSV text of a dict of equal-length 1-D arrays (one column each): numbers at ``digits``
-    significant digits (the report writes its sampled columns at ``SAMPLE_DIGITS``) with round-off
-    of zero written as 0 (:func:`~excavator_sizing.formatting.csv_column`), flags and counts as
-    whole numbers, text columns as text; non-finite values as empty cells."""
+    """CSV text of a dict of equal-length 1-D arrays (one column each): numbers resolved to ``digits``
+    significant digits of each column's largest magnitude (the report writes its sampled columns at
+    ``SAMPLE_DIGITS``; :func:`~excavator_sizing.formatting.csv_column`), flags and counts as whole
+    numbers, text columns as text; non-finite values as empty cells."""
     columns = list(columns) if columns is not None else list(data.keys())
     arrays = []
     for c in columns:
