@@ -471,7 +471,7 @@ def test_specs_csv_agrees_with_json(capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0] == "key,quantity,value,unit"
     rows = {ln.split(",")[0]: ln.split(",")[2] for ln in lines[1:]}
-    assert float(rows["max_reach_m"]) == sp.working_range(DESIGN).max_reach_m
+    assert float(rows["max_reach_m"]) == float(f"{sp.working_range(DESIGN).max_reach_m:.8e}")  # CSV: 9 significant digits
 
 
 def test_specs_imports_neither_matplotlib_nor_pandas():
