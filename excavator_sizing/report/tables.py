@@ -187,7 +187,7 @@ def flatten(row: dict) -> dict:
 
 
 #: columns of power.csv that do not depend on the bores (both rows of a basis carry them)
-POWER_SHARED = ("gated", "cycle_time_s", "initial_cycle_time_s", "engine_rated_W")
+POWER_SHARED = ("convention", "gated", "cycle_time_s", "initial_cycle_time_s", "engine_rated_W")
 
 
 def power_rows(data: ReportData) -> list[dict]:
