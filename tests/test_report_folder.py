@@ -262,3 +262,14 @@ def test_the_owner_record_is_gone_from_the_finished_folder(tmp_path):
         owner = json.loads((tmp / folder.OWNER).read_text())
         assert owner["pid"] == os.getpid() and tmp.name.startswith(f".tmp-r-{os.getpid()}-")
     assert sorted(p.name for p in (tmp_path / "r").iterdir()) == [folder.MARKER]
+
+
+@pytest.mark.skipif(not LINUX, reason="process start times come from /proc")
+def test_a_stale_folder_with_our_own_pid_from_an_earlier_process_is_removed(tmp_path):
+    """A container runs every command as pid 1: an earlier, killed pid 1 is not this process."""
+    me = folder.owner_record()
+    t = _fake_temporary(tmp_path, "r", os.getpid(),
+                        owner={"pid": os.getpid(), "start_time": me["start_time"] - 7, "host": me["host"]})
+    mine = _fake_temporary(tmp_path, "r", os.getpid(), suffix="mine", owner=me)
+    assert folder.remove_stale(tmp_path / "r") == [t]
+    assert [p.name for p in tmp_path.iterdir()] == [mine.name]

@@ -115,8 +115,10 @@ def _owner_alive(owner: dict) -> bool:
     pid = owner.get("pid")
     if not isinstance(pid, int) or pid <= 0:
         return False
-    if pid == os.getpid():
-        return True
+    recorded = owner.get("start_time")
+    if pid == os.getpid():  # ours, unless an earlier process had this pid (a container's pid 1, say)
+        mine = _start_time(pid)
+        return not (isinstance(recorded, int) and mine is not None and mine != recorded)
     if os.name == "nt":  # os.kill(pid, 0) would send CTRL_C_EVENT there: keep the folder (cannot tell)
         return True
     try:
@@ -129,7 +131,7 @@ def _owner_alive(owner: dict) -> bool:
         return True  # cannot tell: keep the folder
     if _is_zombie(pid):
         return False
-    recorded, now = owner.get("start_time"), _start_time(pid)
+    now = _start_time(pid)
     return not (isinstance(recorded, int) and now is not None and now != recorded)
 
 
