@@ -550,16 +550,18 @@ def test_timeseries_none_leaves_them_out(tmp_path, design, sized, small_plots):
         report.write_report(design, sized, tmp_path / "r2", timeseries="some")
 
 
-def test_sweep_command_csv_is_the_design_rows_of_the_report_sweep(generated):
-    """`excavator-size sweep --format csv` and the report's sweep.csv agree value for value for the
-    same (design) bores: the same text, cell for cell."""
+@pytest.mark.parametrize("bores", ["design", "sized"])
+def test_sweep_command_csv_is_the_report_sweep_for_the_same_bores(generated, bores):
+    """`excavator-size sweep --bores B --format csv` and the report's sweep.csv rows of the same
+    bores agree value for value: the same text, cell for cell."""
     from click.testing import CliRunner
 
     from excavator_sizing.cli import main
 
-    cli = pd.read_csv(io.StringIO(CliRunner().invoke(main, ["sweep", "--format", "csv"]).stdout), dtype=str)
+    args = ["sweep", "--format", "csv"] + ([] if bores == "design" else ["--bores", "sized"])
+    cli = pd.read_csv(io.StringIO(CliRunner().invoke(main, args).stdout), dtype=str)
     ours = pd.read_csv(generated / "sweep.csv", dtype=str)
-    ours = ours[ours["bores"] == "design"].reset_index(drop=True)
+    ours = ours[ours["bores"] == bores].reset_index(drop=True)
     if "bores" not in cli.columns:
         ours = ours.drop(columns="bores")
     assert set(cli.columns) == set(ours.columns)
