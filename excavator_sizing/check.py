@@ -253,7 +253,8 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
         limits.append(row)
 
         # the port: both metering edges (or Eq 6.33)
-        q_use, dp_use = port_demand(col, ps, design.fluid.vapour_pressure_pa)[design.sizing.port_model]
+        q_use, dp_use = port_demand(col, ps, design.fluid.vapour_pressure_pa, cyl.bore_m, cyl.rod_m,
+                                    cyl.count)[design.sizing.port_model]
         need = valve_required_area_m2(q_use, dp_use, cd, rho, margin)
         row = limit_row(f"{j}_valve_port", f"{j} valve port area ({design.sizing.port_model})", need, port_area, "mm2",
                         scale=1e6, note="" if math.isfinite(need) else "no pressure is left across the valve")

@@ -370,7 +370,7 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
     ``bores_m`` default the design's own. Beside the issue-4 contract columns: the power on the
     ``positive`` convention, each cylinder's load class (driving / holding / overrunning), its
     meter-in and meter-out chamber pressures with the matched two-edge valve
-    (:func:`meter_pressures_pa`) and the drop across its meter-in edge.
+    (:func:`meter_pressures_pa`; the drop across the meter-in edge is p_s minus the meter-in pressure).
     """
     bores = design_bores(design) if bores_m is None else np.asarray(bores_m, float)
     rods = design_rods(design)
@@ -419,8 +419,6 @@ def timeseries(design: Design, motion: CaseMotion, bores_m=None, area_rule: str 
         cols[f"{j}_load_class"] = np.asarray(LOAD_CLASSES, dtype=object)[cls[:, i]]
     per_joint("{j}_meter_in_pressure_Pa", p_in)
     per_joint("{j}_meter_out_pressure_Pa", p_out)
-    per_joint("{j}_meter_in_drop_Pa", ps - p_in)
-    per_joint("{j}_inlet_flow_m3_s", cylinder_flows_m3_s(vel, bores, rods, "working") * counts)
     return cols
 
 
@@ -805,7 +803,8 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
     valve_curves = {}
     for i, j in enumerate(JOINTS):
         cat = lambda col: np.concatenate([series[k][f"{j}_{col}"] for k in envelope])  # noqa: E731
-        demand = port_demand(cat, ps, design.fluid.vapour_pressure_pa)
+        demand = port_demand(cat, ps, design.fluid.vapour_pressure_pa, cat_bores[i], getattr(design.cylinders, j).rod_m,
+                             getattr(design.cylinders, j).count)
         areas = {m: valve_required_area_m2(q, dp, cd, rho, margin) for m, (q, dp) in demand.items()}
         area = areas[design.sizing.port_model]
         if not math.isfinite(area):
@@ -916,10 +915,12 @@ def held_pressure_limit_pa(design: Design) -> float:
     return design.relief.holding_pressure_pa / design.sizing.counterbalance_ratio
 
 
-def port_demand(column, supply_pressure_pa, vapour_pressure_pa) -> dict:
+def port_demand(column, supply_pressure_pa, vapour_pressure_pa, bore_m, rod_m, count=1) -> dict:
     """(flow, drop) arrays the valve port must pass for each port model, from a cylinder's time-series columns.
 
-    ``column(name)`` returns the concatenated ``<j>_<name>`` column over the envelope.
+    ``column(name)`` returns the concatenated ``<j>_<name>`` column over the envelope; the meter-in
+    flow is that of the chamber being filled with the real areas (piston extending, annulus
+    retracting) x ``count`` cylinders, whatever the pressure-area rule.
     ``"two-edge"``: the meter-in flow against the drop across the meter-in edge, p_s - p_in, of the
     matched valve (Eqs 4.8-4.9), over the driving samples and the overrunning ones the valve meters
     without cavitating. ``"single-orifice"``: Eq 6.33, |Q| against p_s - |dp| (Eqs 6.26-6.28),
@@ -929,7 +930,8 @@ def port_demand(column, supply_pressure_pa, vapour_pressure_pa) -> dict:
     cls = column("load_class")
     driving = cls == "driving"
     metered = driving | ((cls == "overrunning") & cavitation_free(column("meter_in_pressure_Pa"), vapour_pressure_pa))
-    return {"two-edge": (np.where(metered, column("inlet_flow_m3_s"), 0.0), column("meter_in_drop_Pa")),
+    q_in = cylinder_flows_m3_s(column("piston_velocity_m_s"), bore_m, rod_m, "working") * count
+    return {"two-edge": (np.where(metered, q_in, 0.0), supply_pressure_pa - column("meter_in_pressure_Pa")),
             "single-orifice": (np.where(driving, column("flow_m3_s"), 0.0), column("valve_drop_Pa"))}
 
 

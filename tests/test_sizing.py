@@ -1012,7 +1012,6 @@ def test_load_classes_follow_the_sign_of_force_times_velocity(design, motions, l
             p_out = np.where(hold, 0.0, np.where(v >= 0, pb, pa))
             np.testing.assert_allclose(cols[f"{j}_meter_in_pressure_Pa"], p_in, rtol=1e-12, atol=1e-9 * ps)
             np.testing.assert_allclose(cols[f"{j}_meter_out_pressure_Pa"], p_out, rtol=1e-12, atol=1e-9 * ps)
-            np.testing.assert_allclose(cols[f"{j}_meter_in_drop_Pa"], ps - p_in, rtol=1e-12, atol=1e-9 * ps)
     assert seen == {"driving", "holding", "overrunning"}
 
 
