@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-DATA_DIR = Path(__file__).resolve().parent.parent / "data"
-REFERENCE_DESIGN = DATA_DIR / "designs" / "jkuat-backhoe.toml"
+from .resources import data_path
+
+REFERENCE_DESIGN = data_path("designs", "jkuat-backhoe.toml")
 JOINTS = ("boom", "arm", "bucket")
 HP_W = 745.699872
 

@@ -50,9 +50,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from .design import DATA_DIR, JOINTS, DesignError, read_toml
+from .design import JOINTS, DesignError, read_toml
+from .resources import data_path
 
-SCENARIO_DIR = DATA_DIR / "scenarios"
+SCENARIO_DIR = data_path("scenarios")
 DEFAULT_SCENARIO = SCENARIO_DIR / "thesis-chapter7.toml"
 FORMULATIONS = ("mass-matrix", "pads")
 SUPPLY_MODELS = ("constant", "compensated")

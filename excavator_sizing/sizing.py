@@ -29,10 +29,11 @@ import numpy as np
 from scipy.optimize import brentq
 
 from . import power as pw
-from .design import DATA_DIR, JOINTS, Design, DesignError
+from .design import JOINTS, Design, DesignError
 from .dynamics import joint_torques
 from .dynamics import tip_jacobian
 from .kinematics import cylinder_jacobians, cylinder_lengths, joint_ranges
+from .resources import data_path
 from . import hydraulics as hy
 from .soil import design_tip_force, engagement_gate, n_factor_curve, reaction_direction, soil_factors
 from .trajectory import plan
@@ -58,7 +59,7 @@ class SizingError(DesignError):
 
 @lru_cache(maxsize=None)
 def _read_catalogue(name: str) -> tuple[tuple[str, float, float], ...]:
-    with open(DATA_DIR / "catalogues" / name, newline="", encoding="utf-8") as fh:
+    with open(data_path("catalogues", name), newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
     size_key = "bore_mm" if name == "bores.csv" else "diameter_mm"
     inch_key = "bore_in" if name == "bores.csv" else "diameter_in"
