@@ -1,6 +1,6 @@
 """Wall-time benchmarks of the command line (issue 4, Performance). Not a test: run it and read the figures.
 
-    /work/venv/bin/python benchmarks/bench_cli.py [--repeat 7]
+    .venv/bin/python benchmarks/bench_cli.py [--repeat 7]
 
 1. ``excavator-size check`` on the bundled design against ``python -c "import numpy, scipy.optimize"``
    in the same run (target: check under 1.5x the import time). Each is timed ``--repeat`` times,

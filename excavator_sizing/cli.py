@@ -724,7 +724,7 @@ def soil(design_path, curve, fmt, sets, quiet):
         {"quantity": "digging force used", "value": sf["force_N"], "unit": "N",
          "equation": "soil.critical_force_kn" if s.model == "critical-force" else "3.34"},
         {"quantity": "alpha reproducing the thesis's N_w = 0.6875 at 38 deg",
-         "value": _plain(sf["alpha_reproducing_thesis_rad"] * deg), "unit": "deg", "equation": "notes item 3"},
+         "value": _plain(sf["alpha_reproducing_thesis_rad"] * deg), "unit": "deg", "equation": "docs/thesis-errata.md, item 3"},
     ]
     _emit(rows, fmt, f"Soil model of {design.name}", json_obj={"design": design.name, "model": s.model, **sf})
 

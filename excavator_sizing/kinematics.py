@@ -311,7 +311,7 @@ def _margin(design: Design, joint: str, theta):
 
 def derived_range(design: Design, joint: str, nominal_rad: float) -> tuple[float, float]:
     """The joint range around ``nominal_rad`` where the cylinder stays within its stroke and
-    its transmission angle above the design's minimum (thesis notes item 7), by brentq."""
+    its transmission angle above the design's minimum (docs/thesis-errata.md, item 7), by brentq."""
     grid = nominal_rad + np.linspace(-np.pi, np.pi, 7201)
     ok = _margin(design, joint, grid) >= 0.0
     i0 = 3600

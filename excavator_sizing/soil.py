@@ -6,7 +6,7 @@ surface, sigma soil-tool friction angle, d depth of the tool perpendicular to th
 surface, w bucket width, gamma bulk density, c cohesion, V_s swept volume, theta_b angle of the
 bucket edge in the bucket frame, phi4 = theta2 + theta3 + theta4 the absolute bucket angle.
 
-Known issues with the thesis numbers (errata, ``thesis-notes.md`` items 3-5):
+Known issues with the thesis numbers (``docs/thesis-errata.md``, items 3-5):
 
 * With alpha = alpha_c = 73 deg, N_w(beta) has no positive minimum (N_w(38 deg) = -0.885); the
   thesis's N_w = 0.6875 at beta = 38 deg and N_q = 0.8860 are reproduced with alpha near
@@ -192,7 +192,7 @@ def alpha_reproducing(
     """Cutting angle alpha for which N_w(beta) equals a target value.
 
     Solves Eq 3.35, N_w(beta, alpha) = n_w_target, for alpha with ``scipy.optimize.brentq``.
-    Used to find which alpha reproduces the thesis's N_w = 0.6875 at beta = 38 deg (errata
+    Used to find which alpha reproduces the thesis's N_w = 0.6875 at beta = 38 deg (docs/thesis-errata.md,
     item 3): with phi = 23, rho = 45, sigma = 20 deg it gives alpha = -15.197 deg. This only
     imposes the value of N_w at ``beta_rad``; check with :func:`slip_angle` that ``beta_rad``
     is also the minimiser (N_w(38 deg) = 0.6875 has a second root near alpha = +1.44 deg
@@ -265,7 +265,7 @@ def wedge_force(
     cohesion_pa : float or array_like
         Soil cohesion c [Pa].
     swept_volume_m3 : float or array_like
-        Swept volume V_s [m^3]. Not given by the thesis (errata item 4): a required input.
+        Swept volume V_s [m^3]. Not given by the thesis (docs/thesis-errata.md, item 4): a required input.
     n_w, n_c, n_q : float or array_like
         N-factors [-] (see :func:`n_factors`).
     gravity_m_s2 : float, optional
@@ -304,7 +304,7 @@ def tip_force_components(force_n, soil_tool_friction_rad, edge_angle_rad, bucket
         Soil-tool friction angle sigma [rad].
     edge_angle_rad : float
         Angle theta_b of the bucket edge in the bucket frame [rad]. Not given by the thesis
-        (errata item 5): a required input.
+        (docs/thesis-errata.md, item 5): a required input.
     bucket_angle_abs_rad : float or array_like
         Absolute bucket angle phi4 = theta2 + theta3 + theta4 [rad], shape (N,) typically.
 
@@ -491,7 +491,7 @@ def soil_summary(
     swept_volume_m3 : float
         Swept volume V_s [m^3].
     cutting_angle_rad : float, optional
-        Cutting angle alpha [rad]; default alpha_c (as the thesis states; see errata item 3:
+        Cutting angle alpha [rad]; default alpha_c (as the thesis states; see docs/thesis-errata.md, item 3:
         the thesis's numbers correspond to alpha near -15.2 deg instead).
     gravity_m_s2 : float, optional
         Gravitational acceleration [m/s^2], default 9.81.
@@ -532,7 +532,7 @@ def soil_factors(design):
     design's swept volume), ``force_N`` (the digging force the design uses: the critical force
     for ``model = "critical-force"``, the wedge force for ``model = "wedge"``) and
     ``alpha_reproducing_thesis_rad`` (the cutting angle that gives the thesis's N_w = 0.6875 at
-    beta = 38 deg; notes item 3).
+    beta = 38 deg; docs/thesis-errata.md, item 3).
     """
     s = design.soil
     out = soil_summary(s.soil_tool_friction_rad, s.rake_angle_rad, s.internal_friction_rad, s.cut_depth_m,

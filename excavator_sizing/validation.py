@@ -70,7 +70,7 @@ def validate_wedge(design: Design) -> None:
     if sf["N_w"] <= 0.0 or not lo + 1e-6 < sf["beta_rad"] < hi - 1e-6:
         raise DesignError("soil.cutting_angle_deg",
                           f"with this cutting angle N_w has no positive minimum over the slip angle (N_w = {sf['N_w']:.3g} at "
-                          f"beta = {math.degrees(sf['beta_rad']):.1f} deg; thesis notes item 3), so the wedge force is "
+                          f"beta = {math.degrees(sf['beta_rad']):.1f} deg; docs/thesis-errata.md, item 3), so the wedge force is "
                           "meaningless; give soil.cutting_angle_deg (the thesis's factors follow about -15.2 deg) or use "
                           "model = \"critical-force\"")
     if sf["force_N"] <= 0.0:

@@ -298,7 +298,7 @@ def test_soil_formats():
     assert {"beta_rad", "N_w", "N_c", "N_q"} <= set(curve.columns) and len(curve) > 50
     summary = pd.read_csv(io.StringIO(run("soil", "--format", "csv", "--set", "soil.cutting_angle_deg=-15.197").stdout))
     nw = float(summary.loc[summary["quantity"] == "N_w", "value"].iloc[0])
-    assert nw == pytest.approx(0.6875, abs=2e-3)  # the alpha that reproduces the thesis (notes, item 3)
+    assert nw == pytest.approx(0.6875, abs=2e-3)  # the alpha that reproduces the thesis (docs/thesis-errata.md, item 3)
 
 
 def test_trajectory_formats():

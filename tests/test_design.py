@@ -162,7 +162,7 @@ def test_values_converted_to_si_exactly(ref):
     assert ref.soil.edge_angle_rad == pytest.approx(math.radians(raw["soil"]["edge_angle_deg"]), rel=1e-15)
     assert ref.duty.samples == 1001 and isinstance(ref.duty.samples, int)
     assert ref.duty.initial_cycle_time_s == 5.0
-    # closed pin-to-pin length = brackets + end caps + barrel (notes item 7: 620, 460, 535 mm)
+    # closed pin-to-pin length = brackets + end caps + barrel (docs/thesis-errata.md, item 7: 620, 460, 535 mm)
     assert [c.closed_length_m for c in ref.cylinders] == pytest.approx([0.620, 0.460, 0.535], rel=1e-14)
     assert [c.extended_length_m for c in ref.cylinders] == pytest.approx([1.050, 0.730, 0.880], rel=1e-14)
     assert b.piston_area_m2 == pytest.approx(math.pi * 0.0635 ** 2 / 4, rel=1e-15)
@@ -670,7 +670,7 @@ def test_override_subkey_of_a_plain_value():
 
 
 def test_wedge_model_without_a_positive_n_w_minimum_is_refused():
-    """Thesis notes item 3: with alpha = alpha_c, N_w has no positive minimum; the wedge force would be meaningless."""
+    """Thesis docs/thesis-errata.md, item 3: with alpha = alpha_c, N_w has no positive minimum; the wedge force would be meaningless."""
     err = raises(overrides=["soil.model=wedge"])
     assert err.key == "soil.cutting_angle_deg"
     assert "no positive minimum" in str(err) and "\n" not in str(err)

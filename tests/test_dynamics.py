@@ -4,7 +4,7 @@ Everything the module is checked against is written out here from first principl
 importing anything from the package except the function under test:
 
 * the two-link textbook manipulator (Spong/Craig form) and the thesis's check, Eqs 3.55/3.56
-  (with the two misprints of Eq 3.56 corrected, notes item 2);
+  (with the two misprints of Eq 3.56 corrected, docs/thesis-errata.md, item 2);
 * a planar recursive Newton-Euler algorithm (outward velocity/acceleration recursion, inward
   force/moment recursion, soil force applied at the bucket tip O4);
 * Lagrange's equations from the energies T(q, qd), V(q): mass matrix by polarisation of T
@@ -12,7 +12,7 @@ importing anything from the package except the function under test:
 * the power balance  sum(tau * qd) = d(T + V)/dt - F . v_tip  along a smooth trajectory;
 * static hand checks (moments of the weights; -J_tip^T F with the thesis's r13..r18).
 
-Conventions (thesis ch. 3, notes "Conventions to keep"): planar, y up, gravity -y, angles
+Conventions (thesis ch. 3, docs/thesis-errata.md, conventions): planar, y up, gravity -y, angles
 counter-clockwise. q = (theta2, theta3, theta4) relative joint angles; absolute link angles
 phi = cumsum(q). O1 = 0, O_(i+1) = O_i + l_i u(phi_i). The centre of mass of link i lies at
 distance d_i from its DISTAL pin at angle sigma_i from the line distal -> proximal pin; in link
@@ -498,7 +498,7 @@ def test_two_link_matches_corrected_textbook():
 
 
 def test_two_link_misprinted_eq_3_56_does_not_match():
-    """Documents erratum (notes item 2): Eq 3.56 as printed differs from the textbook (and from
+    """Documents erratum (docs/thesis-errata.md, item 2): Eq 3.56 as printed differs from the textbook (and from
     the module) by exactly -1/2 m3 l^2 (theta2dot^2 - theta3dot^2) sin(theta3)
     + 1/2 m3 g (1 - l) cos(theta2 + theta3); on generic states that is a relative error >> 1e-3."""
     rng = np.random.default_rng(12)

@@ -8,8 +8,8 @@ four-bar D-L-K-G exactly. It is checked here against references written out in t
   5.8 (boom), Eq 5.10/5.11 and 5.14 (arm), Eqs 5.15-5.20 (bucket) with the four-bar angles
   epsilon1..3 measured from the solved pin positions at every theta4;
 * plane geometry of the pins (distances and angles of Tables 6.1-6.3, four-bar closure, the
-  drag-link's cylinder-length band of notes item 6);
-* the joint-range rule of notes item 7 (ends at a stroke limit or at the minimum transmission
+  drag-link's cylinder-length band of docs/thesis-errata.md, item 6);
+* the joint-range rule of docs/thesis-errata.md, item 7 (ends at a stroke limit or at the minimum transmission
   angle, no dead point inside), with the transmission angles recomputed from the pin positions;
 * the round trip through the closed-form inverse ``joint_angles_from_lengths``.
 
@@ -292,7 +292,7 @@ def test_fourbar_closure(design, ranges, bucket_sweep):
 
 
 def test_bucket_cylinder_length_stays_in_the_drag_link_band(design, ranges):
-    """Notes item 6: with J fixed on the arm, |JK| lies in [JL - LK, JL + LK] = [536.06, 830.06] mm;
+    """docs/thesis-errata.md, item 6: with J fixed on the arm, |JK| lies in [JL - LK, JL + LK] = [536.06, 830.06] mm;
     DL is the shortest link and Grashof holds (100 + 147 <= 141 + 130), so it is a drag-link: K
     turns fully about L, the band's ends are reached over a full bucket turn, and there the
     Jacobian vanishes (dead points)."""
@@ -469,7 +469,7 @@ def test_boom_cylinder_pins_table_6_1(poses):
     np.testing.assert_allclose(E, np.tile([L_HE * 1e-3, -L_AH * 1e-3], (len(q), 1)), rtol=0, atol=1e-15)
     H = np.array([0.0, -L_AH * 1e-3])
     assert math.degrees(unsigned_angle(A[0] - E[0], H - E[0])) == pytest.approx(BETA0, abs=0.01)
-    # notes erratum 1: L_AE is 826.7 mm, not Table 6.1's 856.7
+    # docs/thesis-errata.md, item 1: L_AE is 826.7 mm, not Table 6.1's 856.7
     assert norm(E[0] - A[0]) * 1e3 == pytest.approx(826.7, abs=0.05)
 
 

@@ -1,5 +1,5 @@
 """Tests of power (excavator_sizing.power) and of the engine check and minimum cycle time of the
-sizing pipeline (thesis section 6.6, Eqs 6.19-6.22; notes item 11).
+sizing pipeline (thesis section 6.6, Eqs 6.19-6.22; docs/thesis-errata.md, item 11).
 
 References computed here:
 
@@ -105,7 +105,7 @@ def test_power_functions_on_exact_numbers():
     assert pw.engine_limited_flow_m3_s(6.5 * HP, 14.5e6, 0.85) == pytest.approx(0.85 * 6.5 * HP / 14.5e6, rel=1e-15)
     assert pw.engine_limited_flow_m3_s(6.5 * HP, 14.5e6, 0.85) * 6e4 == pytest.approx(17.05, abs=0.01)
     assert pw.pump_shaft_power_w(14.5e6, 4.7e-4, 0.85) == pytest.approx(14.5e6 * 4.7e-4 / 0.85, rel=1e-15)
-    # notes item 11: the thesis's own 28 L/min at 14.5 MPa is 6.8 kW at the shaft, above 6.5 hp
+    # docs/thesis-errata.md, item 11: the thesis's own 28 L/min at 14.5 MPa is 6.8 kW at the shaft, above 6.5 hp
     p = pw.pump_shaft_power_w(14.5e6, 28.0 / 60000.0, 1.0)
     assert p == pytest.approx(6766.7, rel=1e-4) and p > 6.5 * HP
     assert pw.engine_margin(3.0, 4.0) == pytest.approx(0.25, rel=1e-15)
@@ -218,7 +218,7 @@ def test_reported_peak_powers_at_the_cycle_time(design, result, cat_bores):
         assert row["within_rating"] == (row["peak_power_W"] <= rated)
         flagged = any(f["kind"] == "engine-power" and f" {basis} " in f["message"] for f in result.flags)
         assert flagged == (not row["within_rating"])
-    # the hydraulic basis is the larger one (notes item 11)
+    # the hydraulic basis is the larger one (docs/thesis-errata.md, item 11)
     assert by["hydraulic"]["peak_power_W"] > by["mechanical"]["peak_power_W"]
 
 

@@ -64,3 +64,33 @@ def test_bundled_files_are_read_from_the_package_not_the_working_directory(tmp_p
     r = subprocess.run(exe + ["init", "x.toml"], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "x.toml").read_bytes() == data_path("designs", "jkuat-backhoe.toml").read_bytes()
+
+
+def _tracked_text_files():
+    names = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    for name in names:
+        if name.startswith("reports/") or not name.endswith((".py", ".md", ".toml", ".csv", ".txt", ".cfg")) \
+                and name != ".ci/run":
+            continue
+        if (ROOT / name).is_file():
+            yield name, (ROOT / name).read_text(encoding="utf-8")
+
+
+def test_the_project_stands_alone_no_pointer_outside_the_repository():
+    for name, text in _tracked_text_files():
+        for bad in ("../" + "shared", "/work" + "/", "thesis" + "-notes"):  # split: this file must pass too
+            assert bad not in text, f"{name} points outside the repository ({bad!r}); cite docs/thesis-errata.md"
+
+
+def test_every_errata_reference_names_an_item_that_exists():
+    import re
+    doc = (ROOT / "docs" / "thesis-errata.md").read_text(encoding="utf-8")
+    items = {int(n) for n in re.findall(r"^### (\d+)\. ", doc, flags=re.M)}
+    assert items == set(range(1, max(items) + 1)), "items must be numbered 1..N without gaps"
+    cited = 0
+    for name, text in _tracked_text_files():
+        for m in re.finditer(r"thesis-errata\.md(?:``)?,\s+items?\s+(\d+)(?:\s*(?:-|and)\s*(\d+))?", text):
+            for n in filter(None, m.groups()):
+                assert int(n) in items, f"{name} cites item {n} of docs/thesis-errata.md, which has no such item"
+                cited += 1
+    assert cited >= 20  # the code, tests, design file and README all cite it

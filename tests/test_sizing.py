@@ -555,7 +555,7 @@ def test_braking_loads_do_not_size_the_bore(design, loads, envelope_forces):
     as_if_driving = closed_form_bore(push, pull_h, rod, ps, "working")
     assert as_if_driving > my_optimal_bore(loads["arm"], rod, ps, "working") * 1.05
     assert my_optimal_bore(loads["arm"], rod, ps, "working") > my_optimal_bore(loads["arm"], rod, ps, "full") * 1.05
-    # the boom never pulls while driving its load (erratum 10's pull was the soil at rest and braking)
+    # the boom never pulls while driving its load (docs/thesis-errata.md, item 10: the pull was the soil at rest and braking)
     assert loads["boom"][1] == 0.0
 
 

@@ -1,4 +1,4 @@
-"""Tests of excavator_sizing.soil (thesis section 3.1.3, Eqs 3.34-3.44; notes items 3-5)."""
+"""Tests of excavator_sizing.soil (thesis section 3.1.3, Eqs 3.34-3.44; docs/thesis-errata.md, items 3-5)."""
 
 import numpy as np
 import pytest
@@ -74,7 +74,7 @@ def test_n_factors_independent_formula_and_vectorised():
 
 
 def test_thesis_alpha_c_does_not_reproduce_n_w_and_n_q():
-    """Errata item 3: with the stated alpha = alpha_c = 73 deg the thesis N-factors fail.
+    """docs/thesis-errata.md, item 3: with the stated alpha = alpha_c = 73 deg the thesis N-factors fail.
 
     At beta = 38 deg, N_w = -0.885 (not 0.6875) and N_q = 0.889 (not 0.8860); and N_w(beta)
     has no positive minimum: its minimum over (1, 89) deg is negative (about -1.04, near
@@ -108,7 +108,7 @@ def _min_n_w_over_beta(alpha):
 
 
 def test_find_alpha_that_reproduces_thesis_n_w_minimum():
-    """Errata item 3: find the alpha whose N_w(beta) curve has its minimum 0.6875 at 38 deg.
+    """docs/thesis-errata.md, item 3: find the alpha whose N_w(beta) curve has its minimum 0.6875 at 38 deg.
 
     The minimum of N_w over beta, as a function of alpha, peaks at about 0.69 near
     alpha = -14 deg, so min N_w = 0.6875 has two roots; the one whose minimiser is beta = 38
@@ -183,7 +183,7 @@ def test_slip_angle_rejects_reversed_bounds():
 # Eq 3.34
 # --------------------------------------------------------------------------------------------
 def test_wedge_force_first_two_terms_about_2_25_kn():
-    """Errata item 4: without the swept-volume term the thesis inputs give about 2.25 kN."""
+    """docs/thesis-errata.md, item 4: without the swept-volume term the thesis inputs give about 2.25 kN."""
     force = soil.wedge_force(DEPTH_M, WIDTH_M, DENSITY_KG_M3, COHESION_PA, 0.0,
                              N_W_THESIS, N_C_THESIS, N_Q_THESIS, gravity_m_s2=G)
     by_hand = (DEPTH_M**2 * WIDTH_M * DENSITY_KG_M3 * G * N_W_THESIS
@@ -193,7 +193,7 @@ def test_wedge_force_first_two_terms_about_2_25_kn():
 
 
 def test_swept_volume_needed_for_4_5_kn_is_about_0_22_m3():
-    """Errata item 4: F = 4.5 kN needs V_s of about 0.22 m3 (implausible for a 274 mm bucket).
+    """docs/thesis-errata.md, item 4: F = 4.5 kN needs V_s of about 0.22 m3 (implausible for a 274 mm bucket).
 
     F is affine in V_s, so V_s = (F_target - F(0)) / (F(1) - F(0)).
     """

@@ -17,22 +17,22 @@ from .tables import SAMPLED_FILE_BORES, TIMESERIES_COLUMNS, _plain, _rows, _sim_
 DEPARTURES = (
     ("Exact four-bar linkage",
      "The bucket cylinder drives the four-bar D-L-K-G, solved exactly at every bucket angle; the thesis holds its "
-     "linkage angles epsilon2 and epsilon3 constant (Eqs 5.17-5.23), which they are not (notes, item 6)."),
+     "linkage angles epsilon2 and epsilon3 constant (Eqs 5.17-5.23), which they are not (docs/thesis-errata.md, items 6 and 12)."),
     ("Annulus area on retraction",
      "When a cylinder pulls, the pressurised area is the annulus A_p - A_r, and a retracting cylinder is filled "
-     "through its rod chamber; the thesis divides every force by the full piston area (notes, item 10). The "
+     "through its rod chamber; the thesis divides every force by the full piston area (docs/thesis-errata.md, items 10 and 13). The "
      "thesis's rule is kept as sizing.pressure_area_rule = \"full\" and its bores are reported beside ours."),
     ("Dead volumes",
      "Every cylinder chamber keeps a dead volume (ports and hoses, design keys head_dead_volume_cm3 and "
      "rod_dead_volume_cm3), so chamber stiffness stays finite at the end of stroke; the thesis's V_A = A_p x "
-     "(Eq 4.18) is singular at x = 0 (notes, item 9)."),
+     "(Eq 4.18) is singular at x = 0 (docs/thesis-errata.md, items 9 and 14)."),
     ("Hydraulic power basis",
      "A pressure-compensated pump delivering Q at the supply pressure p_s draws p_s Q / eta from the engine "
      "whatever the load, so the engine check gates on that hydraulic basis; the thesis compares the summed joint "
-     "power (Eq 6.22) with the engine rating, which is reported too as the mechanical basis (notes, item 11)."),
+     "power (Eq 6.22) with the engine rating, which is reported too as the mechanical basis (docs/thesis-errata.md, items 11 and 15)."),
     ("Soil cutting angle",
      "The N-factors are computed from the design's angles as given (Eqs 3.35-3.38). With alpha = alpha_c the "
-     "thesis's N_w = 0.6875 cannot be reproduced; the comparison table names the alpha that does (notes, item 3)."),
+     "thesis's N_w = 0.6875 cannot be reproduced; the comparison table names the alpha that does (docs/thesis-errata.md, items 3 and 19)."),
 )
 
 
