@@ -1,7 +1,8 @@
 """Independent reference tests for the closed-form inverse dynamics (excavator_sizing.dynamics).
 
-Everything the module is checked against is written out here from first principles, without
-importing anything from the package except the function under test:
+Everything the module is checked against is written out from first principles in
+excavator_sizing/references.py (shared with `excavator-size verify`), which imports nothing of the
+package's physics; this file checks those references against each other and the module against them:
 
 * the two-link textbook manipulator (Spong/Craig form) and the thesis's check, Eqs 3.55/3.56
   (with the two misprints of Eq 3.56 corrected, docs/thesis-errata.md, item 2);
@@ -35,93 +36,38 @@ relative.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-FLOOR_FRACTION = 1e-3
+from excavator_sizing.references import (  # the independent references, shared with `excavator-size verify`
+    FLOOR_FRACTION,
+    TWO_LINK_CASES,
+    Params,
+    com_velocities,
+    geometry,
+    kinetic_energy,
+    lagrange_tau,
+    mass_matrix,
+    potential_energy,
+    random_params,
+    quintic_trajectory,
+    random_states,
+    rel_errors,
+    rnea,
+    spong_two_link,
+    thesis_eq_3_55,
+    thesis_eq_3_56,
+    tip_jacobian_thesis,
+    torque_scale,
+    two_link_params,
+)
+from excavator_sizing.references import THESIS_PARAMS as THESIS
+
 RTOL_EXACT = 1e-9  # two exact formulations of the same rigid-body dynamics
 RTOL_FD = 1e-7  # second-order central differences, h = 1e-5 (see test_lagrange_*)
 RTOL_POWER = 1e-6  # fourth-order differences in time, h = 1e-3 (see test_power_balance_*)
-
-
-# --------------------------------------------------------------------------------------------
-# parameters
-# --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Params:
-    l: np.ndarray  # link lengths O_i -> O_(i+1) [m], (boom, arm, bucket)
-    d: np.ndarray  # distance of G_i from the DISTAL pin [m]
-    s: np.ndarray  # sigma_i [rad], angle of G_i from the line distal pin -> proximal pin
-    m: np.ndarray  # masses [kg]
-    J: np.ndarray  # centroidal inertias [kg m^2]
-    g: float = 9.81
-
-    def kwargs(self) -> dict:
-        return dict(
-            lengths_m=self.l.copy(),
-            com_distal_m=self.d.copy(),
-            com_angle_rad=self.s.copy(),
-            masses_kg=self.m.copy(),
-            inertias_kg_m2=self.J.copy(),
-            gravity_m_s2=self.g,
-        )
-
-
-# Thesis Tables 6.1-6.3 typed in here (not read from the package), so the reference is independent.
-THESIS = Params(
-    l=np.array([1.160, 1.10255, 0.570]),
-    d=np.array([0.5665, 0.65443, 0.47568]),
-    s=np.deg2rad([8.87, 2.68, 17.69]),
-    m=np.array([14.66, 13.92, 15.37]),
-    J=np.array([1.55, 1.0109, 1.43]),
-    g=9.81,
-)
-
-
-def random_params(rng: np.random.Generator) -> Params:
-    """Random physically valid parameters; sigma of either sign, d not tied to l, random g."""
-    return Params(
-        l=rng.uniform(0.2, 2.5, 3),
-        d=rng.uniform(0.02, 1.8, 3),
-        s=rng.uniform(-1.2, 1.2, 3),
-        m=rng.uniform(0.5, 80.0, 3),
-        J=rng.uniform(0.01, 15.0, 3),
-        g=float(rng.uniform(0.0, 20.0)),
-    )
-
-
-def random_states(rng: np.random.Generator, n: int, with_force: bool):
-    q = rng.uniform(-np.pi, np.pi, (n, 3))
-    qd = rng.uniform(-2.5, 2.5, (n, 3))
-    qdd = rng.uniform(-8.0, 8.0, (n, 3))
-    F = rng.uniform(-6000.0, 6000.0, (n, 2)) if with_force else None
-    return q, qd, qdd, F
-
-
-# --------------------------------------------------------------------------------------------
-# comparison helpers
-# --------------------------------------------------------------------------------------------
-def torque_scale(p: Params, qd, qdd, F=None) -> np.ndarray:
-    """Per-state bound S on the size of the terms of a joint torque (see module docstring)."""
-    L = p.l.sum() + p.d.max()
-    w = np.abs(qd).sum(axis=-1)
-    a = np.abs(qdd).sum(axis=-1)
-    f = np.zeros(len(qd)) if F is None else np.linalg.norm(F, axis=-1)
-    return L * (p.m.sum() * (p.g + L * (w**2 + a)) + f) + p.J.sum() * a
-
-
-def rel_errors(actual, expected, scale, floor_fraction=FLOOR_FRACTION) -> np.ndarray:
-    actual = np.asarray(actual, dtype=float)
-    expected = np.asarray(expected, dtype=float)
-    assert actual.shape == expected.shape, (actual.shape, expected.shape)
-    err = np.linalg.norm(actual - expected, axis=-1)
-    den = np.maximum(np.linalg.norm(expected, axis=-1), floor_fraction * np.asarray(scale))
-    den = np.maximum(den, np.finfo(float).tiny)  # S = 0 only for an all-zero problem: 0/tiny = 0
-    return err / den
 
 
 def assert_close(actual, expected, scale, rtol, what=""):
@@ -144,261 +90,6 @@ def inverse_dynamics(*args, **kwargs):
 
 def module_tau(p: Params, q, qd, qdd, F=None):
     return np.asarray(inverse_dynamics(q, qd, qdd, tip_force_n=F, **p.kwargs()), dtype=float)
-
-
-# --------------------------------------------------------------------------------------------
-# reference 0: geometry (positions) straight from the spec
-# --------------------------------------------------------------------------------------------
-def _u(a):
-    return np.stack([np.cos(a), np.sin(a)], axis=-1)
-
-
-def _perp(r):  # k x r
-    return np.stack([-r[..., 1], r[..., 0]], axis=-1)
-
-
-def _cross(a, b):  # z-component of a x b
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-def _com_offset(p: Params, phi, i):
-    """R(phi_i) (-d_i cos sigma_i, d_i sin sigma_i): vector distal pin -> G_i in the base frame."""
-    lx, ly = -p.d[i] * np.cos(p.s[i]), p.d[i] * np.sin(p.s[i])
-    c, s = np.cos(phi[..., i]), np.sin(phi[..., i])
-    return np.stack([c * lx - s * ly, s * lx + c * ly], axis=-1)
-
-
-def geometry(p: Params, q):
-    """Pins O1..O4 and centres of mass G2..G4 (as indices 0..2), arrays (..., 2)."""
-    q = np.asarray(q, dtype=float)
-    phi = np.cumsum(q, axis=-1)
-    pins = [np.zeros(q.shape[:-1] + (2,))]
-    coms = []
-    for i in range(3):
-        distal = pins[i] + p.l[i] * _u(phi[..., i])
-        coms.append(distal + _com_offset(p, phi, i))
-        pins.append(distal)
-    return pins, coms
-
-
-# --------------------------------------------------------------------------------------------
-# reference 1: two-link textbook manipulator
-# --------------------------------------------------------------------------------------------
-def spong_two_link(m1, m2, l1, lc1, lc2, I1, I2, g, q, qd, qdd):
-    """Spong, Hutchinson & Vidyasagar, Robot Modeling and Control, two-link planar elbow arm
-    (lc measured from the proximal joint, I centroidal). Returns (tau1, tau2)."""
-    q1, q2 = q[:, 0], q[:, 1]
-    w1, w2 = qd[:, 0], qd[:, 1]
-    a1, a2 = qdd[:, 0], qdd[:, 1]
-    c2, s2 = np.cos(q2), np.sin(q2)
-    d11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + I1 + I2
-    d12 = m2 * (lc2**2 + l1 * lc2 * c2) + I2
-    d22 = m2 * lc2**2 + I2
-    h = -m2 * l1 * lc2 * s2
-    phi1 = (m1 * lc1 + m2 * l1) * g * np.cos(q1) + m2 * lc2 * g * np.cos(q1 + q2)
-    phi2 = m2 * lc2 * g * np.cos(q1 + q2)
-    tau1 = d11 * a1 + d12 * a2 + 2 * h * w1 * w2 + h * w2**2 + phi1
-    tau2 = d12 * a1 + d22 * a2 - h * w1**2 + phi2
-    return tau1, tau2
-
-
-def thesis_eq_3_55(m3, l, g, q, qd, qdd):
-    """tau3 of the thesis's two-link check, Eq 3.55 (correct as printed)."""
-    t2, t3 = q[:, 0], q[:, 1]
-    w2 = qd[:, 0]
-    a2, a3 = qdd[:, 0], qdd[:, 1]
-    return (
-        m3 * l**2 * a2 / 3
-        + m3 * l**2 * a3 / 3
-        + m3 * l**2 * a2 * np.cos(t3) / 2
-        + m3 * l**2 * w2**2 * np.sin(t3) / 2
-        + m3 * g * l * np.cos(t2 + t3) / 2
-    )
-
-
-def thesis_eq_3_56(m2, m3, l, g, q, qd, qdd, corrected=True):
-    """tau2 of the thesis's two-link check, Eq 3.56.
-
-    corrected=False reproduces the print: '-1/2 m3 l^2 theta2dot^2 sin(theta3)' (should be
-    theta3dot^2) and '1/2 m3 g cos(theta2+theta3)' (lacks its factor l)."""
-    t2, t3 = q[:, 0], q[:, 1]
-    w2, w3 = qd[:, 0], qd[:, 1]
-    a2, a3 = qdd[:, 0], qdd[:, 1]
-    w_sq = w3**2 if corrected else w2**2
-    l_last = l if corrected else 1.0
-    return (
-        m2 * l**2 * a2 / 3
-        + 4 * m3 * l**2 * a2 / 3
-        + m3 * l**2 * a3 / 3
-        + m3 * l**2 * a2 * np.cos(t3)
-        + m3 * l**2 * a3 * np.cos(t3) / 2
-        - m3 * l**2 * w2 * w3 * np.sin(t3)
-        - m3 * l**2 * w_sq * np.sin(t3) / 2
-        + m2 * g * l * np.cos(t2) / 2
-        + m3 * g * l * np.cos(t2)
-        + m3 * g * l_last * np.cos(t2 + t3) / 2
-    )
-
-
-def two_link_params(l, m2, m3, g=9.81) -> Params:
-    """Section 3.2: l2 = l3 = l, d = l/2, sigma = 0, J = m l^2/12; massless, inertialess bucket
-    of arbitrary length and arbitrary (irrelevant) centre-of-mass geometry."""
-    return Params(
-        l=np.array([l, l, 0.57]),
-        d=np.array([l / 2, l / 2, 0.31]),
-        s=np.array([0.0, 0.0, 0.4]),
-        m=np.array([m2, m3, 0.0]),
-        J=np.array([m2 * l**2 / 12, m3 * l**2 / 12, 0.0]),
-        g=g,
-    )
-
-
-TWO_LINK_CASES = [(1.16, 14.66, 13.92, 9.81), (0.7, 3.0, 9.0, 9.81), (2.3, 40.0, 5.0, 1.62)]
-
-
-# --------------------------------------------------------------------------------------------
-# reference 2: recursive Newton-Euler
-# --------------------------------------------------------------------------------------------
-def rnea(p: Params, q, qd, qdd, F=None):
-    """Planar recursive Newton-Euler, base frame, fixed base.
-
-    Outward: absolute angular velocity/acceleration of link i are cumulative sums; with P, D the
-    proximal and distal pins of link i, a_X = a_P + alpha x r_PX - omega^2 r_PX for X = G_i, D.
-    Inward (i = bucket, arm, boom): f_i is the force link i-1 exerts on link i at P, n_i the
-    moment it exerts (the actuator torque, tau_i = n_i). f_next, n_next are what link i exerts on
-    the next body; for the bucket the next body is the soil: it receives -F at O4, n_next = 0.
-      Newton:            f_i - f_next + m_i g_vec = m_i a_G
-      Euler about G_i:   n_i - n_next + (P - G) x f_i - (D - G) x f_next = J_i alpha_i
-      => n_i = J_i alpha_i + r_PG x m_i (a_G - g_vec) + r_PD x f_next + n_next.
-    """
-    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
-    n_states = q.shape[0]
-    phi = np.cumsum(q, axis=-1)
-    omega = np.cumsum(qd, axis=-1)
-    alpha = np.cumsum(qdd, axis=-1)
-    g_vec = np.array([0.0, -p.g])
-
-    a_P = np.zeros((n_states, 2))  # the boom foot pin is fixed
-    per_link = []
-    for i in range(3):
-        r_PD = p.l[i] * _u(phi[:, i])
-        r_PG = r_PD + _com_offset(p, phi, i)
-        al, w2 = alpha[:, i : i + 1], omega[:, i : i + 1] ** 2
-        a_G = a_P + al * _perp(r_PG) - w2 * r_PG
-        a_D = a_P + al * _perp(r_PD) - w2 * r_PD
-        per_link.append((r_PD, r_PG, a_G))
-        a_P = a_D
-
-    f_next = np.zeros((n_states, 2)) if F is None else -np.asarray(F, dtype=float)
-    n_next = np.zeros(n_states)
-    tau = np.empty((n_states, 3))
-    for i in (2, 1, 0):
-        r_PD, r_PG, a_G = per_link[i]
-        inertial = p.m[i] * (a_G - g_vec)
-        f_i = inertial + f_next
-        n_i = p.J[i] * alpha[:, i] + _cross(r_PG, inertial) + _cross(r_PD, f_next) + n_next
-        tau[:, i] = n_i
-        f_next, n_next = f_i, n_i
-    return tau
-
-
-# --------------------------------------------------------------------------------------------
-# reference 3: energies and Lagrange's equations
-# --------------------------------------------------------------------------------------------
-def com_velocities(p: Params, q, qd):
-    """Centre-of-mass velocities from the thesis's transformer ratios, Eqs 3.18-3.19 (r1, r2),
-    3.25-3.26 (r3..r6; r4 as in Eq 3.25 -- the list printed after Fig 3.5 flips its sign) and
-    3.32-3.33 (r7..r12). Written independently of ``geometry``; test_reference_velocities checks
-    they are the time derivatives of the positions."""
-    t2, t3, t4 = q[..., 0], q[..., 1], q[..., 2]
-    l1, l2, l3 = p.l  # L_O1O2, L_O2O3, L_O3O4
-    d1, d2, d3 = p.d  # L_G2O2, L_G3O3, L_G4O4
-    s1, s2, s3 = p.s
-    th23, th234 = t2 + t3, t2 + t3 + t4
-    r1 = d1 * np.sin(t2 - s1) - l1 * np.sin(t2)
-    r2 = -d1 * np.cos(t2 - s1) + l1 * np.cos(t2)
-    r3 = -l1 * np.sin(t2) + d2 * np.sin(th23 - s2) - l2 * np.sin(th23)
-    r4 = d2 * np.sin(th23 - s2) - l2 * np.sin(th23)
-    r5 = l1 * np.cos(t2) - d2 * np.cos(th23 - s2) + l2 * np.cos(th23)
-    r6 = -d2 * np.cos(th23 - s2) + l2 * np.cos(th23)
-    r9 = -l3 * np.sin(th234) + d3 * np.sin(th234 - s3)
-    r8 = -l2 * np.sin(th23) + r9
-    r7 = -l1 * np.sin(t2) + r8
-    r12 = l3 * np.cos(th234) - d3 * np.cos(th234 - s3)
-    r11 = l2 * np.cos(th23) + r12
-    r10 = l1 * np.cos(t2) + r11
-    w2, w3, w4 = qd[..., 0], qd[..., 1], qd[..., 2]
-    vG2 = np.stack([r1 * w2, r2 * w2], axis=-1)
-    vG3 = np.stack([r3 * w2 + r4 * w3, r5 * w2 + r6 * w3], axis=-1)
-    vG4 = np.stack([r7 * w2 + r8 * w3 + r9 * w4, r10 * w2 + r11 * w3 + r12 * w4], axis=-1)
-    return [vG2, vG3, vG4]
-
-
-def tip_jacobian_thesis(p: Params, q):
-    """d(O4)/dq from Eqs 3.46-3.47 (r13..r18); returns (..., 2, 3)."""
-    t2, t3, t4 = q[..., 0], q[..., 1], q[..., 2]
-    l1, l2, l3 = p.l
-    S2, S23, S234 = np.sin(t2), np.sin(t2 + t3), np.sin(t2 + t3 + t4)
-    C2, C23, C234 = np.cos(t2), np.cos(t2 + t3), np.cos(t2 + t3 + t4)
-    r13 = -l1 * S2 - l2 * S23 - l3 * S234
-    r14 = -l2 * S23 - l3 * S234
-    r15 = -l3 * S234
-    r16 = l1 * C2 + l2 * C23 + l3 * C234
-    r17 = l2 * C23 + l3 * C234
-    r18 = l3 * C234
-    return np.stack([np.stack([r13, r14, r15], -1), np.stack([r16, r17, r18], -1)], -2)
-
-
-def kinetic_energy(p: Params, q, qd):
-    omega = np.cumsum(qd, axis=-1)
-    vG = com_velocities(p, q, qd)
-    return sum(
-        0.5 * p.m[i] * np.sum(vG[i] ** 2, axis=-1) + 0.5 * p.J[i] * omega[..., i] ** 2
-        for i in range(3)
-    )
-
-
-def potential_energy(p: Params, q):
-    _, coms = geometry(p, q)
-    return p.g * sum(p.m[i] * coms[i][..., 1] for i in range(3))
-
-
-def mass_matrix(p: Params, q):
-    """M(q) by polarisation of T = 1/2 qd^T M qd: M_jj = 2 T(e_j), M_jk = T(e_j + e_k) - T(e_j)
-    - T(e_k). Exact up to round-off because T is exactly quadratic in qd."""
-    q = np.asarray(q, dtype=float)
-    eye = np.eye(3)
-    T1 = [kinetic_energy(p, q, np.broadcast_to(eye[j], q.shape)) for j in range(3)]
-    M = np.empty(q.shape[:-1] + (3, 3))
-    for j in range(3):
-        M[..., j, j] = 2 * T1[j]
-        for k in range(j + 1, 3):
-            Tjk = kinetic_energy(p, q, np.broadcast_to(eye[j] + eye[k], q.shape))
-            M[..., j, k] = M[..., k, j] = Tjk - T1[j] - T1[k]
-    return M
-
-
-def lagrange_tau(p: Params, q, qd, qdd, F=None, h=1e-5):
-    """tau_i = sum_j M_ij qdd_j + sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) qd_j qd_k + dV/dq_i
-    - (J_tip^T F)_i, with dM/dq, dV/dq and J_tip = dO4/dq by central differences (step h)."""
-    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
-    eye = np.eye(3)
-    M = mass_matrix(p, q)
-    dM = [(mass_matrix(p, q + h * eye[k]) - mass_matrix(p, q - h * eye[k])) / (2 * h) for k in range(3)]
-    dV = np.stack(
-        [(potential_energy(p, q + h * eye[k]) - potential_energy(p, q - h * eye[k])) / (2 * h) for k in range(3)],
-        axis=-1,
-    )
-    tau = np.einsum("nij,nj->ni", M, qdd) + dV
-    for i in range(3):
-        for k in range(3):
-            tau[:, i] += np.einsum("nj,nj->n", dM[k][:, i, :], qd) * qd[:, k]
-        tau[:, i] -= 0.5 * np.einsum("nj,njk,nk->n", qd, dM[i], qd)
-    if F is not None:
-        tip = lambda x: geometry(p, x)[0][3]  # noqa: E731
-        Jtip = np.stack([(tip(q + h * eye[k]) - tip(q - h * eye[k])) / (2 * h) for k in range(3)], axis=-1)
-        tau -= np.einsum("nak,na->nk", Jtip, np.asarray(F, dtype=float))
-    return tau
 
 
 # --------------------------------------------------------------------------------------------
@@ -642,21 +333,6 @@ def test_mass_matrix_from_unit_accelerations():
 # --------------------------------------------------------------------------------------------
 # 4. power balance along a smooth trajectory
 # --------------------------------------------------------------------------------------------
-def _quintic_trajectory(rng):
-    c = rng.uniform(-1.0, 1.0, (6, 3)) * np.array([[2.0], [1.5], [1.5], [1.0], [0.8], [0.5]])
-
-    def traj(t):
-        t = np.asarray(t, dtype=float)[:, None]
-        q = sum(c[k] * t**k for k in range(6))
-        qd = sum(k * c[k] * t ** (k - 1) for k in range(1, 6))
-        qdd = sum(k * (k - 1) * c[k] * t ** (k - 2) for k in range(2, 6))
-        return q, qd, qdd
-
-    F0, F1 = rng.uniform(-5000, 5000, 2), rng.uniform(-2000, 2000, 2)
-    force = lambda t: F0 + F1 * np.sin(3.0 * np.asarray(t))[:, None]  # noqa: E731
-    return traj, force
-
-
 @pytest.mark.parametrize("with_force", [False, True], ids=["free", "tip-force"])
 def test_power_balance(with_force):
     """sum(tau * qd) = d(T + V)/dt - F . v_tip along quintic q(t) (analytic qd, qdd), t in
@@ -667,7 +343,7 @@ def test_power_balance(with_force):
     h = 1e-3
     t = np.linspace(0.0, 1.0, 41)
     for p in [THESIS, random_params(rng), random_params(rng)]:
-        traj, force = _quintic_trajectory(rng)
+        traj, force = quintic_trajectory(rng)
         q, qd, qdd = traj(t)
         F = force(t) if with_force else None
         power = np.sum(module_tau(p, q, qd, qdd, F) * qd, axis=-1)

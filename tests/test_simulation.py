@@ -5,14 +5,15 @@ written out below without the package's component functions, closed-form
 steady velocities, an exact energy invariant, or the pump's flow limit.
 """
 
+import dataclasses
 import math
 import re
 import time
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
+from excavator_sizing import references as ref
 from excavator_sizing import simulation as sim
 
 # Thesis Tables 4.1, 4.2 and the stated assumptions, as literal numbers.
@@ -31,13 +32,12 @@ R_FULL = RHO / (2 * CD**2 * FULL_PORT**2)  # Eq 4.14 at full opening
 
 def steady_extension_velocity(load_n=0.0, area=FULL_PORT):
     """Closed form: p_s A_p - F = R v^2 (A_p^3 + A_a^3) (Eq 4.8-4.9, 4.25 at steady state)."""
-    resistance = RHO / (2 * CD**2 * area**2)
-    return math.sqrt((SUPPLY * AP - load_n) / (resistance * (AP**3 + AA**3)))
+    return ref.steady_extension_velocity(dataclasses.replace(ref.THESIS_ARM_CYLINDER, port_area_m2=area), load_n)
 
 
 def steady_retraction_speed():
     """Closed form: (p_s - R A_a^2 v^2) A_a = R A_p^3 v^2."""
-    return math.sqrt(SUPPLY * AA / (R_FULL * (AA**3 + AP**3)))
+    return ref.steady_retraction_speed(ref.THESIS_ARM_CYLINDER)
 
 
 def first_crossing_time(time, signal, level):
@@ -49,39 +49,15 @@ def first_crossing_time(time, signal, level):
 
 # --------------------------------------------------------------------------- Nguyen reference
 def nguyen_reference(direction, y0, t_eval, dead_volume):
-    """Nguyen's ODE model, Eq 4.24-4.27, written independently of the package.
-
-    The only changes to the printed equations: the same small dead volume is
-    added to both chambers (Eq 4.26 is singular at y1 = 0), the square roots
-    are signed (the |Q| of Eq 4.12-4.13), and for retraction (direction -1)
-    the valve edges swap: Q_A = -C_d A sqrt(2 y3/rho) to tank, Q_B =
-    -C_d A sqrt(2 (p_s - y4)/rho) from supply.
-    """
-    c_ip = math.pi * BORE * CLEARANCE**3 / (12 * MU * PISTON_LENGTH)
-    r_n = MU * math.pi * BORE * PISTON_LENGTH / CLEARANCE
-    k = CD * FULL_PORT * math.sqrt(2 / RHO)
-
-    def ssqrt(value):
-        return math.copysign(math.sqrt(abs(value)), value)
-
-    def rhs(_t, y):
-        y1, y2, y3, y4 = y
-        leak = c_ip * (y3 - y4)
-        if direction > 0:
-            q_a, q_b = k * ssqrt(SUPPLY - y3), k * ssqrt(y4)
-        else:
-            q_a, q_b = -k * ssqrt(y3), -k * ssqrt(SUPPLY - y4)
-        return [
-            y2,
-            (y3 * AP - y4 * AA - r_n * y2) / MASS_ARM,
-            BETA / (dead_volume + AP * y1) * (q_a - AP * y2 - leak),
-            BETA / (dead_volume + AA * (BARREL_ARM - PISTON_LENGTH - y1)) * (-q_b + AA * y2 + leak),
-        ]
-
-    solution = solve_ivp(rhs, (t_eval[0], t_eval[-1]), y0, method="Radau", t_eval=t_eval, rtol=1e-9,
-                         atol=[1e-12, 1e-9, 1e-3, 1e-3])
-    assert solution.success
-    return solution.y
+    """Nguyen's ODE model, Eq 4.24-4.27, written independently of the package's simulation
+    (excavator_sizing/references.py, shared with `excavator-size verify`), for the arm cylinder of
+    Tables 4.1/4.2 with the literal numbers above."""
+    c = ref.THESIS_ARM_CYLINDER
+    assert (c.bore_m, c.rod_m, c.stroke_m, c.barrel_m, c.piston_length_m, c.mass_kg, c.clearance_m) == (
+        BORE, ROD, STROKE_ARM, BARREL_ARM, PISTON_LENGTH, MASS_ARM, CLEARANCE)
+    assert (c.supply_pa, c.port_area_m2, c.discharge_coefficient, c.density_kg_m3, c.bulk_modulus_pa,
+            c.viscosity_pa_s) == (SUPPLY, FULL_PORT, CD, RHO, BETA, MU)
+    return ref.nguyen_cylinder(c, direction, y0, t_eval, dead_volume)
 
 
 @pytest.mark.parametrize("direction", [+1, -1])
@@ -252,7 +228,7 @@ def test_free_oscillation_conserves_exact_stored_energy():
     v_b = 40e-6 + AA * (STROKE_ARM - x)
 
     def stored(volume, p):
-        return volume * (BETA * np.expm1(p / BETA) - p)
+        return ref.trapped_oil_energy(volume, p, BETA)
 
     kinetic = 0.5 * mass * v**2
     oil = stored(v_a, run.head_pressure_pa) + stored(v_b, run.rod_pressure_pa)
