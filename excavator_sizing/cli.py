@@ -593,6 +593,55 @@ def check(design_path, basis, fmt, sets, quiet):
     sys.exit(EXIT_OK if result.passed else EXIT_FAIL)
 
 
+# ----------------------------------------------------------------------------- verify
+
+
+@main.command(epilog="""
+\b
+Examples:
+  excavator-size verify                                  # every case; exit 1 if one fails
+  excavator-size verify --case two-link --case newton-euler
+  excavator-size verify --format json
+  excavator-size verify --list
+\b
+Exit codes: 0 every check is within tolerance, 1 a check fails, 2 bad input.
+""")
+@click.option("--case", "-c", "cases", metavar="NAME", multiple=True,
+              help="Run only this case (repeatable); default: every case.")
+@click.option("--format", "-f", "fmt", type=click.Choice(("text", "json")), default="text", show_default=True,
+              help="text: one row per compared quantity; json: the cases and rows, machine-readable.")
+@click.option("--list", "list_cases", is_flag=True, help="List the cases and their references, run nothing.")
+def verify(cases, fmt, list_cases):
+    """Run the built-in verification cases: the tool's physics against independent references.
+
+    Each row compares one quantity with its reference (a textbook closed form, an independent
+    formulation such as recursive Newton-Euler or Nguyen's cylinder ODE, finite differences, an
+    energy balance, or the thesis's printed value) and gives the error and the tolerance.
+    --list names the cases and their references. Cases that need a machine use the bundled one.
+    """
+    from . import verify as vf
+
+    if list_cases:
+        for c in vf.CASES.values():
+            click.echo(f"{c.name}: {c.title}; reference: {c.reference}")
+        return
+
+    unknown = [c for c in cases if c not in vf.CASES]
+    if unknown:
+        raise InputError("--case", f"unknown case {unknown[0]!r}; give one of {', '.join(vf.CASES)}")
+    names = list(dict.fromkeys(cases)) or list(vf.CASES)
+    rows = vf.run(names)
+    passed = all(r.passed for r in rows)
+    if fmt == "json":
+        click.echo(json.dumps({"passed": passed, "verdict": "pass" if passed else "fail",
+                               "cases": [{"name": n, "title": vf.CASES[n].title, "reference": vf.CASES[n].reference}
+                                         for n in names],
+                               "rows": [r.as_dict() for r in rows]}, indent=2, allow_nan=False))
+    else:
+        click.echo(vf.format_table(rows))
+    sys.exit(EXIT_OK if passed else EXIT_FAIL)
+
+
 # ----------------------------------------------------------------------------- sweep, size
 
 
