@@ -435,21 +435,30 @@ Examples:
   excavator-size init                       # writes ./jkuat-backhoe.toml
   excavator-size init my-backhoe.toml --set engine.rated_power_hp=9
   excavator-size init my-backhoe.toml --force
+  excavator-size init --scenario my-run.toml           # a commented scenario to edit
+  excavator-size simulate --scenario my-run.toml --t-end 1
 """)
 @click.argument("path", required=False, metavar="[PATH]")
+@click.option("--scenario", "scenario_path", metavar="PATH", default=None,
+              help="Write the commented simulation scenario template (the thesis's Chapter 7 run) to PATH "
+                   "instead of a design file.")
 @click.option("--force", is_flag=True, help="Overwrite PATH if it exists.")
 @_common_options
-def init(path, force, sets, quiet):
+def init(path, scenario_path, force, sets, quiet):
     """Write the bundled reference design (the thesis machine, fully commented) to PATH.
 
     PATH defaults to ./jkuat-backhoe.toml. The file is refused if it exists, unless --force.
-    --set overrides are written into the file (and validated first).
+    --set overrides are written into the file (and validated first). With --scenario PATH, writes
+    the commented scenario template for `simulate --scenario` instead (every key explained).
     """
     import tempfile
     import tomllib
 
     from .design import apply_overrides, load_design, parse_override
 
+    if scenario_path is not None:
+        _init_scenario(path, scenario_path, force, sets, quiet)
+        return
     target = Path(path) if path else Path.cwd() / REFERENCE_DESIGN.name
     if target.is_dir():
         target = target / REFERENCE_DESIGN.name
@@ -470,8 +479,14 @@ def init(path, force, sets, quiet):
         probe = Path(tmp) / "design.toml"
         probe.write_text(text, encoding="utf-8")
         load_design(probe)
+    _write_file_atomically(target, text, "PATH")
+    _info(quiet, f"wrote {target}; next: excavator-size check --design {target}")
+
+
+def _write_file_atomically(target: Path, text: str, key: str):
+    """Write ``text`` to a temporary file beside ``target`` and rename it into place."""
     if not target.parent.exists():
-        raise InputError("PATH", f"folder {target.parent} does not exist; create it first")
+        raise InputError(key, f"folder {target.parent} does not exist; create it first")
     tmp_target = target.with_name(f".{target.name}.tmp-{os.getpid()}")
     try:
         tmp_target.write_text(text, encoding="utf-8")
@@ -479,7 +494,26 @@ def init(path, force, sets, quiet):
     finally:
         if tmp_target.exists():
             tmp_target.unlink()
-    _info(quiet, f"wrote {target}; next: excavator-size check --design {target}")
+
+
+def _init_scenario(path, scenario_path, force, sets, quiet):
+    """`init --scenario PATH`: the bundled default scenario, every key commented, validated first."""
+    from .scenario import DEFAULT_SCENARIO, load_scenario
+
+    if path is not None:
+        raise InputError("PATH", "give a design PATH or --scenario PATH, not both; run init twice")
+    if sets:
+        raise InputError("--set", "overrides design keys; init --scenario writes the scenario template as it is "
+                                  "(edit the file instead)")
+    target = Path(scenario_path)
+    if target.is_dir():
+        target = target / DEFAULT_SCENARIO.name
+    if target.exists() and not force:
+        raise InputError("--scenario", f"{target} exists; pass --force to overwrite it or give another PATH")
+    text = DEFAULT_SCENARIO.read_text(encoding="utf-8")
+    load_scenario(DEFAULT_SCENARIO)  # the template must load as it is written
+    _write_file_atomically(target, text, "--scenario")
+    _info(quiet, f"wrote {target}; next: excavator-size simulate --scenario {target}")
 
 
 # ----------------------------------------------------------------------------- report

@@ -286,7 +286,7 @@ def _table(raw: Mapping, key: str, prefix: str, required: bool) -> Mapping:
     if key not in raw:
         if required:
             raise DesignError(where, f"missing table; add a [{where}] section "
-                                     "(see data/scenarios/thesis-chapter7.toml)")
+                                     "(excavator-size init --scenario FILE writes a commented template)")
         return {}
     value = raw[key]
     if not isinstance(value, dict):
@@ -299,7 +299,8 @@ def _value(table: Mapping, key: str, spec: tuple, prefix: str):
     where = f"{prefix}.{key}"
     if key not in table:
         if default is _REQUIRED:
-            raise DesignError(where, f"missing; give {hint or 'a value'} (see data/scenarios/thesis-chapter7.toml)")
+            raise DesignError(where, f"missing; give {hint or 'a value'} "
+                                    "(excavator-size init --scenario FILE writes a commented template)")
         return default * extra if kind == "float" and default is not None else default
     v = table[key]
     if kind == "str":
@@ -397,5 +398,6 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         With a one-line message naming the dotted key and the fix.
     """
     p = Path(path) if path is not None else DEFAULT_SCENARIO
-    raw, _ = read_toml(p, "scenario file", "give an existing file (see data/scenarios/)")
+    raw, _ = read_toml(p, "scenario file", "give an existing file, or write a template with "
+                                                            "'excavator-size init --scenario FILE'")
     return scenario_from_mapping(raw, str(p))

@@ -124,7 +124,7 @@ def format_table(rows: list[Row]) -> str:
     """Plain-text table: case, quantity, reference, this tool, error, tolerance, pass."""
     head = ("case", "quantity", "reference", "this tool", "error", "tolerance", "pass")
     body = [(r.case, r.quantity + (f" [{r.unit}]" if r.unit else ""), f"{r.reference:.10g}", f"{r.value:.10g}",
-             f"{r.error:.2e}" + (" rel" if r.error_kind == "relative" else " abs"), f"{r.tolerance:.0e}",
+             f"{r.error:.2e}" + (" rel" if r.error_kind == "relative" else " abs"), f"{r.tolerance:g}",
              "ok" if r.passed else "FAIL") for r in rows]
     widths = [max(len(x[i]) for x in [head, *body]) for i in range(len(head))]
     right = {2, 3, 4, 5}
