@@ -523,7 +523,7 @@ def _init_scenario(path, scenario_path, force, sets, quiet):
 \b
 Examples:
   excavator-size report                                  # -> reports/jkuat-backhoe/
-  excavator-size report --design my-backhoe.toml --out out/my-backhoe
+  excavator-size report --design my-backhoe.toml          # -> reports/jkuat-backhoe/ (the design's name)
   excavator-size report --set duty.cycle_time_s=8 --out reports/fast-cycle --no-simulation
   excavator-size report --timeseries none --out reports/small  # no timeseries/*.csv
 """)
@@ -634,8 +634,7 @@ def check(design_path, basis, fmt, sets, quiet):
 \b
 Examples:
   excavator-size verify                                  # every case; exit 1 if one fails
-  excavator-size verify --case two-link --case newton-euler
-  excavator-size verify --format json
+  excavator-size verify --case two-link --case soil-factors --format json
   excavator-size verify --list
 \b
 Exit codes: 0 every check is within tolerance, 1 a check fails, 2 bad input.
@@ -723,7 +722,7 @@ def _check_cycle_time(value):
 \b
 Examples:
   excavator-size size
-  excavator-size size --set pump.supply_pressure_mpa=20
+  excavator-size size --set pump.supply_pressure_mpa=16
   excavator-size size --table power --format csv
 """)
 @_design_option

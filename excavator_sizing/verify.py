@@ -288,7 +288,7 @@ def _cylinder_ode():
         t_eval = np.linspace(0.0, (c.stroke_m - 6e-3) / speed, 2001)  # until 5 mm from the far end
         model = sim.simulate_single_cylinder(
             valve_command=float(direction), t_end_s=t_eval[-1], t_eval_s=t_eval, head_dead_volume_m3=dead,
-            rod_dead_volume_m3=dead, initial_position_m=x0, rtol=1e-9, atol=[1e-12, 1e-9, 1e-3, 1e-3])
+            rod_dead_volume_m3=dead, initial_position_m=x0, rtol=1e-7, atol=[1e-12, 1e-9, 1e-3, 1e-3])
         reference = ref.nguyen_cylinder(c, direction, [x0, 0.0, 0.0, 0.0], t_eval, dead)
         states = np.vstack([model.position_m, model.velocity_m_s, model.head_pressure_pa, model.rod_pressure_pa])
         label = "extending" if direction > 0 else "retracting"

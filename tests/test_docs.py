@@ -1,0 +1,166 @@
+"""Every README code block and every `--help` example runs and exits as documented.
+
+* README ``bash`` blocks: every `excavator-size ...` command is run as written (in a temporary
+  folder); the install steps and the test command are checked against .ci/run, which runs them in
+  a fresh environment; the benchmark block names scripts that exist and that benchmarks/run_all.py
+  runs (benchmarks are never timed in the test suite).
+* README ``python`` blocks: executed as written.
+* README ``text`` blocks: output shown, nothing to run. Any other block is an error, not a skip.
+* `--help` examples (the epilog of the group and of every command): each line `excavator-size ...`
+  is run as written, block by block in its own temporary folder; a file the block reads but does
+  not write itself (`my-backhoe.toml`, `my-run.toml`) is first made with `excavator-size init`, as
+  the group's examples do.
+
+Exit codes as documented: a `# exits N` comment means N; `check` gives a verdict (0 with PASS, 1
+with FAIL: the bundled design fails its engine limit); every other example exits 0. A traceback or
+an internal error (exit 3) always fails. A `report`, `simulate` or `verify` line that appears in
+two places (the README and a `--help`) runs once: it only writes its own output.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from excavator_sizing.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+BLOCKS = [(m.group(1), m.group(2)) for m in re.finditer(r"^```(\w*)\n(.*?)^```", README, flags=re.M | re.S)]
+# report, simulate and verify write or print results only, which no later example reads: the same
+# line (in two blocks, e.g. `excavator-size report` in the README and in `report --help`) runs once
+RAN: set[str] = set()
+ONCE = ("report", "simulate", "verify")
+
+
+def _split_comment(line: str) -> tuple[str, str]:
+    command, _, comment = line.partition("  #")
+    return command.strip(), comment.strip()
+
+
+def _expected_exit(argv: list[str], comment: str) -> set[int]:
+    m = re.search(r"exits (\d)", comment)
+    if m:
+        return {int(m.group(1))}
+    if argv and argv[0] == "check":
+        return {0, 1}
+    return {0}
+
+
+def run_example(line: str, folder: Path):
+    """Run one documented `excavator-size ...` line in ``folder``; assert its exit code."""
+    command, comment = _split_comment(line)
+    tokens = shlex.split(command)
+    assert tokens[0].endswith("excavator-size"), line
+    assert not {"|", "&&", ";", "<"} & set(tokens), f"unsupported shell syntax in an example: {line}"
+    out_file = None
+    if ">" in tokens:
+        i = tokens.index(">")
+        tokens, out_file = tokens[:i], tokens[i + 1]
+    argv = tokens[1:]
+    if argv and argv[0] in ONCE:
+        if command in RAN:
+            return None
+        RAN.add(command)
+    old = os.getcwd()
+    os.chdir(folder)
+    try:
+        r = CliRunner().invoke(main, argv, env={"NO_COLOR": "1"})
+    finally:
+        os.chdir(old)
+    assert r.exception is None or isinstance(r.exception, SystemExit), f"{line}: {r.exception!r}"
+    assert "Traceback" not in r.output and "internal error" not in r.stderr, f"{line}: {r.stderr}"
+    assert r.exit_code in _expected_exit(argv, comment), f"{line}: exit {r.exit_code}\n{r.stderr}"
+    if argv and argv[0] == "check" and "--format" not in argv:
+        verdict = r.stdout.strip().splitlines()[-1]
+        assert verdict.startswith("PASS" if r.exit_code == 0 else "FAIL"), f"{line}: {verdict}"
+    if out_file:
+        (folder / out_file).write_text(r.stdout, encoding="utf-8")
+        assert r.stdout.strip(), f"{line}: nothing written to {out_file}"
+    return r
+
+
+def _prepare(lines: list[str], folder: Path):
+    """Make the design and scenario files a block reads but does not write itself."""
+    text = "\n".join(lines)
+    written = set(re.findall(r"excavator-size init (?:--scenario )?([\w./-]+\.toml)", text))
+    for flag, kind in (("--design", "design"), ("--scenario", "scenario")):
+        for name in set(re.findall(rf"{flag} ([\w./-]+\.toml)", text)) - written:
+            args = ["init", name] if kind == "design" else ["init", "--scenario", name]
+            run_example("excavator-size " + " ".join(args), folder)
+
+
+def _examples(epilog: str) -> list[str]:
+    return [ln.strip() for ln in (epilog or "").splitlines() if ln.strip().startswith("excavator-size")]
+
+
+COMMANDS = {"(group)": main.epilog, **{name: cmd.epilog for name, cmd in main.commands.items()}}
+
+
+def test_every_command_has_runnable_examples():
+    for name, epilog in COMMANDS.items():
+        assert _examples(epilog), f"`excavator-size {name} --help` shows no example"
+
+
+@pytest.mark.parametrize("name", list(COMMANDS))
+def test_help_examples_run_as_documented(name, tmp_path):
+    lines = _examples(COMMANDS[name])
+    _prepare(lines, tmp_path)
+    for line in lines:
+        run_example(line, tmp_path)
+
+
+def test_readme_blocks_are_all_known_kinds():
+    kinds = {k for k, _ in BLOCKS}
+    assert kinds <= {"bash", "python", "text"}, f"a README block of an unknown kind would go unchecked: {kinds}"
+    assert sum(k == "python" for k, _ in BLOCKS) >= 1 and sum(k == "bash" for k, _ in BLOCKS) >= 3
+
+
+def test_readme_bash_blocks(tmp_path):
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    benchmarks = []
+    ran = 0
+    for kind, body in BLOCKS:
+        if kind != "bash":
+            continue
+        for raw in body.splitlines():
+            line, _ = _split_comment(raw)
+            if not line:
+                continue
+            for step in (s.strip() for s in line.split("&&")):
+                if step == "python3 -m venv .venv":
+                    assert "python3 -m venv" in ci
+                elif step == ".venv/bin/pip install -e '.[test]'":
+                    assert "pip install -q -e '.[test]'" in ci
+                elif step == ".venv/bin/python -m pytest -q":
+                    assert '-m pytest -q' in ci  # the README's test command is what CI runs
+                elif step.startswith("python benchmarks/"):
+                    benchmarks.append(step.split()[1])
+                elif step.startswith((".venv/bin/excavator-size ", "excavator-size ")):
+                    run_example(step.replace(".venv/bin/", "", 1), tmp_path)
+                    ran += 1
+                else:
+                    pytest.fail(f"README bash step not checked by any rule: {step!r}")
+    assert ran >= 1
+    for script in benchmarks:
+        assert (ROOT / script).is_file(), script
+    listed = {f"benchmarks/{p.name}" for p in (ROOT / "benchmarks").glob("bench_*.py")}
+    assert set(benchmarks) == listed, "the README's benchmark block must name every benchmark script"
+
+
+def test_readme_python_blocks(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    blocks = [body for kind, body in BLOCKS if kind == "python"]
+    for body in blocks:
+        namespace: dict = {}
+        exec(compile(body, "README.md (python block)", "exec"), namespace)  # noqa: S102 - the README's own example
+    # the API block's results are real numbers, not just "it ran"
+    import numpy as np
+    tau, result, verdict = namespace["tau"], namespace["result"], namespace["verdict"]
+    assert tau.shape == (1001, 3) and np.all(np.isfinite(tau))
+    assert result.to_dict() and isinstance(verdict.passed, bool) and verdict.limits
