@@ -41,6 +41,35 @@ def wall(cmd, env=None, cwd=None, ok=(0,)) -> float:
     return dt
 
 
+def measure(quick: bool = False) -> list[dict]:
+    """Rows for benchmarks/run_all.py: check against importing numpy + scipy.optimize; the report
+    against check (the same analysis, no files); the report with the simulation against without."""
+    exe = console_script()
+    env = {**os.environ, "NO_COLOR": "1"}
+    baseline_cmd = [sys.executable, "-c", "import numpy, scipy.optimize"]
+    check_cmd = [exe, "check", "--quiet"]
+    wall(baseline_cmd, env)
+    wall(check_cmd, env, ok=(0, 1))
+    repeat = 3 if quick else 7
+    base = statistics.median(wall(baseline_cmd, env) for _ in range(repeat))
+    chk = statistics.median(wall(check_cmd, env, ok=(0, 1)) for _ in range(repeat))
+    reports = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, extra in (("no-sim", ["--no-simulation"]), ("sim", [])):
+            out = Path(tmp) / "report"
+            reports[label] = statistics.median(
+                wall([exe, "report", "--quiet", "--out", str(out), *extra], env, cwd=tmp)
+                for _ in range(1 if quick else 3))
+    return [
+        {"quantity": "excavator-size check, bundled design [s]", "tool": chk, "baseline": base,
+         "baseline_is": "python -c 'import numpy, scipy.optimize'"},
+        {"quantity": "excavator-size report --no-simulation [s]", "tool": reports["no-sim"], "baseline": chk,
+         "baseline_is": "excavator-size check (same analysis, no files)"},
+        {"quantity": "excavator-size report, with the simulation [s]", "tool": reports["sim"],
+         "baseline": reports["no-sim"], "baseline_is": "the same report without the simulation"},
+    ]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7, help="timed runs of each command (median reported)")

@@ -73,6 +73,22 @@ def timed(fn, repeats):
     return best
 
 
+def measure(quick: bool = False) -> list[dict]:
+    """Rows for benchmarks/run_all.py: joint_torques against the naive numpy baseline, same run."""
+    design = es.load_design()
+    rng = np.random.default_rng(1)
+    rows = []
+    for n in ((10 ** 3, 10 ** 5) if quick else (10 ** 3, 10 ** 5, 10 ** 6)):
+        q, qd, qdd = (rng.normal(size=(n, 3)) for _ in range(3))
+        tip = rng.normal(size=(n, 2)) * 1e3
+        reps = 3 if quick else (20 if n < 10 ** 6 else 5)
+        t_fast = timed(lambda: es.joint_torques(design, q, qd, qdd, tip), reps)
+        t_naive = timed(lambda: naive_torques(design, q, qd, qdd, tip), reps)
+        rows.append({"quantity": f"joint_torques, N = {n:.0e} states [ms]", "tool": t_fast * 1e3,
+                     "baseline": t_naive * 1e3, "baseline_is": "naive numpy, same formulas"})
+    return rows
+
+
 def main():
     design = es.load_design()
     rng = np.random.default_rng(1)

@@ -36,6 +36,18 @@ def run(design, scenario, formulation, repeat):
     return best, cpu
 
 
+def measure(quick: bool = False) -> list[dict]:
+    """Rows for benchmarks/run_all.py: the mass-matrix formulation against the thesis's pads, same run."""
+    design = es.load_design()
+    scenario = sim.load_scenario()
+    sim.simulate_excavator(design, scenario, t_end_s=0.05)  # warm-up: imports, caches
+    repeat = 1 if quick else 3
+    mm = run(design, scenario, "mass-matrix", repeat)
+    pads = run(design, scenario, "pads", repeat)
+    return [{"quantity": f"simulate {scenario.t_end_s:g} s (Chapter 7), mass-matrix [s]", "tool": mm.run_time_s,
+             "baseline": pads.run_time_s, "baseline_is": "the thesis's pad formulation"}]
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs per formulation; the best is reported")

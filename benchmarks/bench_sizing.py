@@ -26,6 +26,27 @@ def best_of(fn, repeats=5):
     return best
 
 
+def measure(quick: bool = False) -> list[dict]:
+    """Rows for benchmarks/run_all.py: size_design and check_design against the bare joint_torques
+    call over the same 16 case-load trajectories, same run."""
+    rows = []
+    for n in ((1001,) if quick else (1001, 20001)):
+        design = es.load_design(overrides=[f"duty.samples={n}"])
+        sizing.size_design(design)  # warm caches (catalogue files)
+        reps = 2 if quick else 5
+        t_size = best_of(lambda: sizing.size_design(design), reps)
+        t_check = best_of(lambda: sizing.check_design(design), reps)
+        qs = [sizing.case_motion(design, c, "free") for c in sizing.MOTION_CASES]
+        q, qd, qdd = (np.concatenate([getattr(m, k) for m in qs] * 2) for k in ("q", "qd", "qdd"))
+        t_tau = best_of(lambda: es.joint_torques(design, q, qd, qdd), reps)
+        base = "joint_torques over the 16 trajectories"
+        rows.append({"quantity": f"size_design, {n} samples [ms]", "tool": t_size * 1e3, "baseline": t_tau * 1e3,
+                     "baseline_is": base})
+        rows.append({"quantity": f"check_design, {n} samples [ms]", "tool": t_check * 1e3, "baseline": t_tau * 1e3,
+                     "baseline_is": base})
+    return rows
+
+
 def main():
     print(f"{'samples':>8} {'size_design [s]':>16} {'us/sample':>10} {'check_design [s]':>17} {'torques only [s]':>17} {'peak mem [MB]':>14}")
     for n in (201, 1001, 5001, 20001, 100001):

@@ -150,7 +150,10 @@ def test_readme_bash_blocks(tmp_path):
     for script in benchmarks:
         assert (ROOT / script).is_file(), script
     listed = {f"benchmarks/{p.name}" for p in (ROOT / "benchmarks").glob("bench_*.py")}
-    assert set(benchmarks) == listed, "the README's benchmark block must name every benchmark script"
+    assert set(benchmarks) == listed | {"benchmarks/run_all.py"}, "the README must name every benchmark script"
+    # run_all.py runs every script's measure(): each script has one
+    for path in (ROOT / "benchmarks").glob("bench_*.py"):
+        assert "\ndef measure(quick: bool = False)" in path.read_text(encoding="utf-8"), path.name
 
 
 def test_readme_python_blocks(tmp_path, monkeypatch):
