@@ -174,8 +174,9 @@ def _two_link():
     rows = worst_rows("two-link", ("boom torque tau2, Eq 3.56 corrected", "arm torque tau3, Eq 3.55"),
                       expected, tau[:, :2], scale, _RTOL_EXACT, "N m")
     k = int(np.argmax(np.abs(tau[:, 2]) / scale))
-    rows.append(Row("two-link", "bucket torque (massless bucket), |tau| / S", 0.0, float(tau[k, 2]),
-                    float(abs(tau[k, 2]) / scale[k]), 1e-12, "absolute", "N m"))
+    # nothing to carry: |tau| stays at round-off of the torque scale S (1e-12 S, see references.torque_scale)
+    rows.append(Row("two-link", "bucket torque, massless bucket (error / S)", 0.0, float(tau[k, 2]),
+                    float(abs(tau[k, 2]) / scale[k]), 1e-12, "relative", "N m"))
     return rows
 
 
