@@ -3,8 +3,9 @@
 Every command loads a design (the bundled thesis machine unless ``--design FILE``), applies the
 ``--set KEY=VALUE`` overrides, and prints or writes its piece of the analysis. Exit codes:
 
-    0  success (``check``: every limit is met)
-    1  ``check`` only: at least one limit fails (one line per failed limit, with its margin)
+    0  success (``check``: every limit is met; ``verify``: every check is within tolerance)
+    1  ``check``: at least one limit fails (one line per failed limit, with its margin);
+       ``verify``: a verification check is out of tolerance
     2  bad input: a design key, a file, an option; one line on stderr naming the key and the fix
     3  internal error (a bug): one line on stderr; EXCAVATOR_SIZE_DEBUG=1 shows the traceback
 
@@ -314,8 +315,9 @@ Examples:
 def main():
     """Size the hydraulics of a small backhoe excavator from first-principles dynamics.
 
-    Every command reads a design file (--design FILE; the bundled thesis machine by default) and
-    takes --set KEY=VALUE overrides. Exit codes: 0 ok, 1 a limit fails (check), 2 bad input.
+    Every command but verify reads a design file (--design FILE; the bundled thesis machine by
+    default) and takes --set KEY=VALUE overrides. Exit codes: 0 ok, 1 a limit fails (check) or a
+    verification check fails (verify), 2 bad input.
     """
 
 
