@@ -42,10 +42,13 @@ def measure(quick: bool = False) -> list[dict]:
     scenario = sim.load_scenario()
     sim.simulate_excavator(design, scenario, t_end_s=0.05)  # warm-up: imports, caches
     repeat = 1 if quick else 3
-    mm = run(design, scenario, "mass-matrix", repeat)
-    pads = run(design, scenario, "pads", repeat)
-    return [{"quantity": f"simulate {scenario.t_end_s:g} s (Chapter 7), mass-matrix [s]", "tool": mm.run_time_s,
-             "baseline": pads.run_time_s, "baseline_is": "the thesis's pad formulation"}]
+    mm, mm_cpu = run(design, scenario, "mass-matrix", repeat)
+    pads, pads_cpu = run(design, scenario, "pads", repeat)
+    what = f"simulate {scenario.t_end_s:g} s (Chapter 7), mass-matrix"
+    return [{"quantity": f"{what}, integration wall [s]", "tool": mm.run_time_s, "baseline": pads.run_time_s,
+             "baseline_is": "the thesis's pad formulation"},
+            {"quantity": f"{what}, CPU of a whole call [s]", "tool": mm_cpu, "baseline": pads_cpu,
+             "baseline_is": "the thesis's pad formulation"}]
 
 
 def main(argv=None):
