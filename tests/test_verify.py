@@ -98,3 +98,17 @@ def test_verify_does_not_load_the_plotting_stack():
             "print(sorted(m for m in ('matplotlib', 'pandas') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_the_cases_catch_a_wrong_implementation(monkeypatch):
+    """A one-in-a-million error in the inverse dynamics, or 0.1 % in a Jacobian, fails its cases."""
+    from excavator_sizing import dynamics, kinematics
+
+    right_tau, right_jac = dynamics.inverse_dynamics, kinematics.cylinder_jacobians
+    monkeypatch.setattr(dynamics, "inverse_dynamics", lambda *a, **k: right_tau(*a, **k) * (1 + 1e-6))
+    for name in ("two-link", "newton-euler", "power-balance"):
+        assert not all(r.passed for r in vf.CASES[name].run()), f"{name} misses a 1e-6 torque error"
+    monkeypatch.setattr(dynamics, "inverse_dynamics", right_tau)
+    monkeypatch.setattr(kinematics, "cylinder_jacobians", lambda *a, **k: right_jac(*a, **k) * 1.001)
+    rows = vf.CASES["jacobians"].run()
+    assert [r.passed for r in rows] == [False, False, False, True]  # the tip Jacobian is not the cylinders'
