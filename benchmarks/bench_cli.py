@@ -51,15 +51,18 @@ def measure(quick: bool = False) -> list[dict]:
     wall(baseline_cmd, env)
     wall(check_cmd, env, ok=(0, 1))
     repeat = 3 if quick else 7
-    base = statistics.median(wall(baseline_cmd, env) for _ in range(repeat))
-    chk = statistics.median(wall(check_cmd, env, ok=(0, 1)) for _ in range(repeat))
-    reports = {}
+    base, chk = [], []
+    for _ in range(repeat):  # interleaved, so a change of the machine's load hits both alike
+        base.append(wall(baseline_cmd, env))
+        chk.append(wall(check_cmd, env, ok=(0, 1)))
+    base, chk = statistics.median(base), statistics.median(chk)
+    reports = {"no-sim": [], "sim": []}
     with tempfile.TemporaryDirectory() as tmp:
-        for label, extra in (("no-sim", ["--no-simulation"]), ("sim", [])):
-            out = Path(tmp) / "report"
-            reports[label] = statistics.median(
-                wall([exe, "report", "--quiet", "--out", str(out), *extra], env, cwd=tmp)
-                for _ in range(1 if quick else 3))
+        out = Path(tmp) / "report"
+        for _ in range(1 if quick else 3):
+            for label, extra in (("no-sim", ["--no-simulation"]), ("sim", [])):
+                reports[label].append(wall([exe, "report", "--quiet", "--out", str(out), *extra], env, cwd=tmp))
+    reports = {k: statistics.median(v) for k, v in reports.items()}
     return [
         {"quantity": "excavator-size check, bundled design [s]", "tool": chk, "baseline": base,
          "baseline_is": "python -c 'import numpy, scipy.optimize'"},
