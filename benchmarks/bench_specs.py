@@ -35,6 +35,26 @@ def wall(cmd, env):
 RATIO_TARGET = 1.5
 
 
+def measure(quick: bool = False) -> list[dict]:
+    """Rows for benchmarks/run_all.py: specs against the import floor, interleaved in the same run."""
+    exe = console_script()
+    env = {**os.environ, "NO_COLOR": "1"}
+    floor_cmd = [sys.executable, "-c", "import numpy, scipy.optimize"]
+    specs_cmd = [exe, "specs", "--format", "json"]
+    wall(floor_cmd, env)
+    wall(specs_cmd, env)
+    runs = {"floor": [], "specs": []}
+    for _ in range(3 if quick else 7):
+        runs["floor"].append(wall(floor_cmd, env))
+        runs["specs"].append(wall(specs_cmd, env))
+    med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for k, v in runs.items()}
+    base = "python -c 'import numpy, scipy.optimize'"
+    return [{"quantity": "excavator-size specs --format json, wall [s]", "tool": med["specs"][0],
+             "baseline": med["floor"][0], "baseline_is": base},
+            {"quantity": "excavator-size specs --format json, CPU [s]", "tool": med["specs"][1],
+             "baseline": med["floor"][1], "baseline_is": base}]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)

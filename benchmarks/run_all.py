@@ -43,6 +43,8 @@ def scripts() -> list[Path]:
 
 
 def load(path: Path):
+    if str(HERE) not in sys.path:  # the scripts import each other's helpers (e.g. bench_cli.console_script)
+        sys.path.insert(0, str(HERE))
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

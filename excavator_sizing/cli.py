@@ -525,7 +525,7 @@ def _init_scenario(path, scenario_path, force, sets, quiet):
 \b
 Examples:
   excavator-size report                                  # -> reports/jkuat-backhoe/
-  excavator-size report --design my-backhoe.toml          # -> reports/jkuat-backhoe/ (the design's name)
+  excavator-size report --design my-backhoe.toml          # -> reports/my-backhoe/ (design.name)
   excavator-size report --set duty.cycle_time_s=8 --out reports/fast-cycle --no-simulation
   excavator-size report --timeseries none --out reports/small  # no timeseries/*.csv
 """)

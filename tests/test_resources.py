@@ -63,7 +63,13 @@ def test_bundled_files_are_read_from_the_package_not_the_working_directory(tmp_p
     exe = [sys.executable, "-m", "excavator_sizing.cli"]
     r = subprocess.run(exe + ["init", "x.toml"], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert (tmp_path / "x.toml").read_bytes() == data_path("designs", "jkuat-backhoe.toml").read_bytes()
+    written = tomllib.loads((tmp_path / "x.toml").read_text(encoding="utf-8"))
+    bundled = tomllib.loads(data_path("designs", "jkuat-backhoe.toml").read_text(encoding="utf-8"))
+    assert written["design"]["name"] == "x"  # init names the design after the file
+    assert {k: v for k, v in written.items() if k != "design"} == {k: v for k, v in bundled.items() if k != "design"}
+    c = subprocess.run(exe + ["check", "--design", "x.toml", "--format", "json"], cwd=tmp_path, capture_output=True,
+                       text=True)
+    assert c.returncode in (0, 1) and c.stderr == "", c.stderr  # a verdict: the catalogues were found
 
 
 def _tracked_text_files():
