@@ -53,10 +53,12 @@ def _package_imports(module: str):
 
 
 def test_design_imports_no_module_of_the_package_above_it():
-    """design.py imports nothing from the package, except the PEP 562 ``__getattr__`` that hands its
-    old callers ``load_design`` from validation (resolved at first use, never at import)."""
+    """design.py imports nothing from the package but ``resources`` (the bundled-data accessor, a leaf
+    that imports nothing of the package), except the PEP 562 ``__getattr__`` that hands its old
+    callers ``load_design`` from validation (resolved at first use, never at import)."""
     imports = _package_imports("design")
-    assert [name for name, func in imports if func != "__getattr__"] == []
+    assert [name for name, func in imports if func != "__getattr__"] == ["resources"]
+    assert _package_imports("resources") == []
     assert {name for name, func in imports if func == "__getattr__"} == {"validation"}
 
 
@@ -88,9 +90,10 @@ print(json.dumps([after_import, after_parse, mods()]))
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     after_import, after_parse, after_kinematics = json.loads(run.stdout)
-    assert after_import == ["excavator_sizing.design"]
-    assert after_parse == ["excavator_sizing.design"]
-    assert after_kinematics == ["excavator_sizing.design", "excavator_sizing.kinematics"]
+    below = ["excavator_sizing.data", "excavator_sizing.design", "excavator_sizing.resources"]  # + bundled data
+    assert after_import == below
+    assert after_parse == below
+    assert after_kinematics == sorted(below + ["excavator_sizing.kinematics"])
 
 
 def test_one_loader_under_three_names():
