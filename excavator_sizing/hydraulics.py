@@ -5,7 +5,7 @@ units, with gauge pressures (tank = 0 Pa gauge).  The equation numbers refer to
 Muvengei (2008), *Simulation of the Dynamic Behavior of an Excavator due to
 Interacting Mechanical and Hydraulic Dynamics*, Chapter 4 (and Eq 6.33).
 
-Physical fixes beyond the thesis (see ``docs/thesis-errata.md``):
+Physical fixes beyond the thesis (``docs/thesis-errata.md``, items 9 and 14):
 
 * chamber volumes carry dead volumes (Eq 4.18 is singular at x = 0);
 * the orifice square root is regularised near zero pressure drop;

@@ -3,7 +3,7 @@
 Two bases are kept side by side. The thesis compares the summed joint power with the engine
 rating (the *mechanical* basis). A pressure-compensated pump that delivers a flow Q at its
 supply pressure p_s draws p_s Q / eta from the engine whatever the load (the *hydraulic*
-basis): the difference is burnt across the valves (docs/thesis-errata.md).
+basis): the difference is burnt across the valves (docs/thesis-errata.md, items 11 and 15).
 
 The mechanical basis has two conventions (``sizing.mechanical_power_convention``): ``absolute``,
 the thesis's Eq 6.22, adds |P| of every joint, so a braking joint counts as demand; ``positive``

@@ -333,7 +333,7 @@ def engagement_gate(speed_m_s, engagement_speed_m_s=DEFAULT_ENGAGEMENT_SPEED_M_S
     ``g(s) = 3 x^2 - 2 x^3`` with ``x = clip(s / v_e, 0, 1)``: zero at rest and for motion away
     from the soil (s <= 0), full above the engagement speed v_e, continuously differentiable
     between (a rigid-plastic soil, regularised so that a stiff integrator can step through it).
-    Not in the thesis, whose force is constant (see docs/thesis-errata.md on the soil law).
+    Not in the thesis, whose force is constant (docs/thesis-errata.md, item 18).
 
     Parameters
     ----------
