@@ -576,3 +576,29 @@ def test_nested_values_flow_into_csv_columns_without_per_column_code():
     assert flat == {"bores": "design", "id": "engine_power", "margin_percent": -50.0,
                     "remedy_key": "engine.rated_power_hp", "remedy_value": 17.5, "remedy_text": "x", "cases": "EEE;ERR"}
     assert report.rows_to_csv([flat]).splitlines()[1] == "design,engine_power,-50,engine.rated_power_hp,17.5,x,EEE;ERR"
+
+
+def test_a_new_design_gets_no_thesis_comparison_and_the_exact_regenerate_command(tmp_path, small_plots):
+    """Issue 8, safe new designs: a design that does not declare itself the thesis's machine has no thesis
+    comparison (no section, no CSV), and summary.md prints the command that regenerates it: its design file
+    and every --set override, shell-quoted."""
+    import shlex
+
+    from excavator_sizing.cli import main as cli_main
+
+    path = tmp_path / "my arm.toml"
+    with pytest.raises(SystemExit) as ex:
+        cli_main(["init", str(path), "--quiet"])
+    assert ex.value.code == 0
+    sets = ["duty.samples=201", "engine.rated_power_hp=9"]
+    d = es.load_design(path, overrides=sets)
+    out = tmp_path / "out"
+    report.generate(d, out, overrides=sets, simulate=False, timeseries="none")
+    md = (out / "summary.md").read_text()
+    assert not (out / "thesis_comparison.csv").exists() and "Comparison with the thesis" not in md
+    expected = " ".join(shlex.quote(p) for p in ["excavator-size", "report", "--design", str(path),
+                                                   "--set", sets[0], "--set", sets[1]])
+    assert f"Regenerate with `{expected}`" in md
+    # the bundled thesis machine keeps its comparison and needs no --design
+    ref = (COMMITTED / "summary.md").read_text()
+    assert "Regenerate with `excavator-size report` (" in ref and "Comparison with the thesis" in ref

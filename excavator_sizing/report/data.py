@@ -59,7 +59,7 @@ def collect(design, result, check=None, simulation=None, overrides=(), simulatio
     if check is None:
         check = sizing.check_design(design)
     thesis = list(getattr(result, "thesis_comparison", None) or [])
-    if not thesis:
+    if not thesis and design.thesis_reference:  # only the thesis's own machine is compared with the thesis
         from ..simulation import arm_cylinder_response_time_s
 
         thesis = sizing.thesis_comparison(design, result, response_time_s=arm_cylinder_response_time_s(design))

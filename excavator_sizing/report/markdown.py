@@ -30,11 +30,43 @@ DEPARTURES = (
      "A pressure-compensated pump delivering Q at the supply pressure p_s draws p_s Q / eta from the engine "
      "whatever the load, so the engine check gates on that hydraulic basis; the thesis compares the summed joint "
      "power (Eq 6.22) with the engine rating, which is reported too as the mechanical basis (docs/thesis-errata.md, items 11 and 15)."),
+    ("One resistive soil law",
+     "The soil reaction acts only while the tip cuts (zero at rest) and opposes the tip's velocity, tilted by the "
+     "soil-tool friction angle as Eqs 3.39-3.41 tilt it; the sizing and the simulation call the same law. The "
+     "thesis's fixed direction in the bucket frame pushes the bucket along over part of the stroke "
+     "(docs/thesis-errata.md, items 5 and 18)."),
+    ("Braking loads get a load-holding valve, not a bigger bore",
+     "Each cylinder sample is driving, holding or overrunning (sign of F v). Bores come from the driving loads at "
+     "the supply pressure and the held loads at the port relief over the counterbalance ratio; an overrun the plain "
+     "valve cannot meter gets a counterbalance valve and its setting (docs/thesis-errata.md, item 22)."),
+    ("Two metering edges",
+     "Valve ports are sized on both edges of the 4-way valve in series (Eqs 4.8-4.9, the simulation's valve); the "
+     "thesis's single orifice (Eq 6.33) is reported beside (docs/thesis-errata.md, item 21)."),
+    ("Engine-limited flow, no credit for braking",
+     "The pump flow is limited to what the engine drives at the supply pressure, eta P / p_s; the mechanical basis "
+     "counts only joints that deliver power unless sizing.mechanical_power_convention = \"absolute\" "
+     "(docs/thesis-errata.md, item 23)."),
+    ("Ranges away from dead points",
+     "Joint ranges are clipped at a 40 deg transmission angle, and each cylinder's stroke utilisation is reported "
+     "(docs/thesis-errata.md, item 24)."),
     ("Soil cutting angle",
      "The N-factors are computed from the design's angles as given (Eqs 3.35-3.38). With alpha = alpha_c the "
      "thesis's N_w = 0.6875 cannot be reproduced; the comparison table names the alpha that does (docs/thesis-errata.md, items 3 and 19)."),
 )
 
+
+
+def regenerate_command(data: ReportData) -> str:
+    """The exact command that regenerates this report: the design file (unless the bundled one) and every --set."""
+    import shlex
+
+    parts = ["excavator-size", "report"]
+    source = getattr(data.design, "source", "")
+    if source and Path(source).resolve() != Path(REFERENCE_DESIGN).resolve():
+        parts += ["--design", source]
+    for item in data.overrides:
+        parts += ["--set", item]
+    return " ".join(shlex.quote(p) for p in parts)
 
 
 # ----------------------------------------------------------------------------- tables
@@ -231,7 +263,7 @@ def summary_markdown(data: ReportData, plots) -> str:
             f" Overrides: {', '.join(f'`{o}`' for o in data.overrides)}." if data.overrides else ""),
         "",
         f"Verdict of `excavator-size check` (design bores, {basis} power basis, {r.cycle_time_s:g} s cycle): {verdict}.",
-        "Regenerate with `excavator-size report` (see the files list at the end for the CSV contract).",
+        f"Regenerate with `{regenerate_command(data)}` (see the files list at the end for the CSV contract).",
         "",
         "![The arm in several poses](plots/arm-poses.png)",
         "",
@@ -285,17 +317,22 @@ def summary_markdown(data: ReportData, plots) -> str:
     lines += [f"- **{f.get('kind')}**: {f.get('message')}" for f in flags] or ["None."]
     lines += [
         "",
-        "## Comparison with the thesis",
-        "",
-        "The thesis sized its own bores, so this tool's values are those of its sizing (`sized`; quantities that "
-        "do not depend on the bores are the same for both sets), except rows marked `design` (the coupled "
-        "simulation runs the design file's bores).",
-        "",
-        _md_table(with_bores(data.thesis, "sized"),
-                  ["quantity", "unit", "thesis", "tool", "bores", "relative_difference_percent", "reason"],
-                  headers={"tool": "this tool", "relative_difference_percent": "relative difference [%]"},
-                  fmt={"thesis": "{:.4g}", "tool": "{:.4g}"}),
-        "",
+    ]
+    if data.thesis:  # only a design that declares itself the thesis's machine (design.thesis_reference)
+        lines += [
+            "## Comparison with the thesis",
+            "",
+            "The thesis sized its own bores, so this tool's values are those of its sizing (`sized`; quantities that "
+            "do not depend on the bores are the same for both sets), except rows marked `design` (the coupled "
+            "simulation runs the design file's bores).",
+            "",
+            _md_table(with_bores(data.thesis, "sized"),
+                      ["quantity", "unit", "thesis", "tool", "bores", "relative_difference_percent", "reason"],
+                      headers={"tool": "this tool", "relative_difference_percent": "relative difference [%]"},
+                      fmt={"thesis": "{:.4g}", "tool": "{:.4g}"}),
+            "",
+        ]
+    lines += [
         "## Where this tool departs from the thesis on purpose",
         "",
     ]

@@ -219,6 +219,8 @@ def _write_tables(data: ReportData, folder: Path) -> list[str]:
         files.append(name)
 
     for name, (rows, first) in table_rows(data).items():
+        if name == "thesis_comparison.csv" and not rows:
+            continue  # a design that is not the thesis's machine has nothing to compare with
         rows = [flatten(r) for r in rows]
         put(name, rows_to_csv(rows, _columns(rows, first) or list(first)))
     curve = r.soil_curve
