@@ -387,3 +387,28 @@ def _err_ree_symmetry():
                     float(histories["ERR"][k]), float(histories["REE"][::-1][k]),
                     float(diff[k] / np.max(np.abs(histories["ERR"]))), 1e-9, "relative", "N m"))
     return rows
+
+
+@case("iso-6015-virtual-work", "bundled design: ISO 6015 bucket and arm digging forces over their joint ranges",
+      "virtual work: the acting cylinder's force times its central-difference stroke equals the tool force times "
+      "the tip's central-difference displacement (h = 1e-6 rad), weights left out as the calculated method does")
+def _iso_6015_virtual_work():
+    from . import specs
+    from .dynamics import tip_position
+    from .kinematics import cylinder_lengths
+
+    design = _bundled_design()
+    curves = specs.digging_curves(design, n=31)
+    rows, h = [], 1e-6
+    for kind, joint in (("bucket", 2), ("arm", 1)):
+        dig = curves[kind]
+        dq = np.zeros(3)
+        dq[joint] = h
+        d_len = (cylinder_lengths(design, dig.q_rad + dq) - cylinder_lengths(design, dig.q_rad - dq))[:, joint] / (2 * h)
+        d_tip = (tip_position(design, dig.q_rad + dq) - tip_position(design, dig.q_rad - dq)) / (2 * h)
+        # the other joints are held: only the acting cylinder does work; F_tool (e . dx) = F_cyl dL
+        reference = dig.cylinder_force_n[:, joint] * d_len / np.einsum("ni,ni->n", dig.direction, d_tip)
+        k = int(np.argmax(np.abs(dig.force_n - reference) / np.abs(reference)))
+        rows.append(compare("iso-6015-virtual-work", f"{kind} digging force, worst of 31 poses", reference[k],
+                            dig.force_n[k], 1e-7, unit="N"))
+    return rows
