@@ -192,6 +192,8 @@ class Soil:
     edge_angle_rad: float
     direction: str = "against-travel"
     engagement_speed_m_s: float = 5.0e-3
+    #: the soils-table entry the four soil properties came from (``soil.name``), or None
+    name: str | None = None
 
 
 @dataclass(frozen=True)
@@ -383,6 +385,7 @@ SCHEMA: dict[str, Any] = {
     },
     "engine": {"rated_power_hp": F(scale=HP_W, gt=0.0, hint="a power in hp, e.g. 6.5")},
     "soil": {
+        "name": F(kind="str", default=None),
         "model": F(kind="str", choices=("critical-force", "wedge"), default="critical-force"),
         "critical_force_kn": F(scale=1e3, ge=0.0, default=0.0, hint="a force in kN, 0 or more"),
         "soil_tool_friction_deg": F(scale=DEG, ge=0.0, lt=90.0, hint="an angle in [0, 90) degrees"),
@@ -609,8 +612,49 @@ def apply_overrides(raw: dict, overrides) -> dict:
 # ----------------------------------------------------------------------------- build
 
 
+SOILS_CSV = data_path("soils.csv")
+#: the four soil keys ``soil.name`` fills from ``data/soils.csv`` (the CSV's columns carry the same names)
+SOIL_TABLE_KEYS = ("cohesion_kpa", "bulk_density_kg_m3", "internal_friction_deg", "soil_tool_friction_deg")
+
+
+def soil_table() -> dict[str, dict]:
+    """The soils table ``data/soils.csv``: name -> {cohesion_kpa, bulk_density_kg_m3, ..., source}."""
+    global _SOILS
+    if _SOILS is None:
+        import csv
+
+        with open(SOILS_CSV, newline="", encoding="utf-8") as fh:
+            _SOILS = {row["name"]: {**{k: float(row[k]) for k in SOIL_TABLE_KEYS}, "source": row["source"]}
+                      for row in csv.DictReader(fh)}
+    return _SOILS
+
+
+_SOILS: dict | None = None
+
+
+def _named_soil(raw: dict) -> dict:
+    """Fill the four soil properties from ``soil.name``; a key also given explicitly must agree with the table."""
+    soil = raw.get("soil")
+    if not isinstance(soil, dict) or "name" not in soil:
+        return raw
+    name, table = soil["name"], soil_table()
+    if not isinstance(name, str) or name not in table:
+        raise DesignError("soil.name", f"unknown soil {name!r}; give one of {', '.join(sorted(table))} (data/soils.csv)")
+    entry = table[name]
+    for k in SOIL_TABLE_KEYS:
+        if k in soil and (isinstance(soil[k], bool) or not isinstance(soil[k], (int, float)) or float(soil[k]) != entry[k]):
+            raise DesignError(f"soil.{k}", f"{soil[k]!r} conflicts with soil.name = {name!r} ({entry[k]:g} in data/soils.csv); "
+                                           f"remove soil.{k} or soil.name")
+    raw = dict(raw)
+    raw["soil"] = {**soil, **{k: entry[k] for k in SOIL_TABLE_KEYS}}
+    return raw
+
+
 def _build(raw: dict, source: str, digest: str) -> Design:
-    p = _parse(raw, SCHEMA, "")
+    raw = _named_soil(raw)
+    # [uncertainty]: Monte Carlo inputs of explore, not part of the machine; kept in Design.raw and
+    # checked one layer up (validation.validate_uncertainty)
+    p = _parse({k: v for k, v in raw.items() if k != "uncertainty"}, SCHEMA, "")
     links = Links(*(Link(**{
         "length_m": p["links"][j]["length_mm"],
         "com_from_distal_pin_m": p["links"][j]["com_from_distal_pin_mm"],
@@ -698,7 +742,7 @@ def _build(raw: dict, source: str, digest: str) -> Design:
                   cohesion_pa=so["cohesion_kpa"], bulk_density_kg_m3=so["bulk_density_kg_m3"],
                   bucket_width_m=so["bucket_width_mm"], cut_depth_m=so["cut_depth_mm"],
                   swept_volume_m3=so["swept_volume_m3"], edge_angle_rad=so["edge_angle_deg"],
-                  direction=so["direction"], engagement_speed_m_s=so["engagement_speed_mm_s"]),
+                  direction=so["direction"], engagement_speed_m_s=so["engagement_speed_mm_s"], name=so["name"]),
         duty=Duty(cycle_time_s=du["cycle_time_s"], initial_cycle_time_s=initial, samples=du["samples"],
                   profile=du["profile"], digging_cases=du["digging_cases"]),
         sizing=Sizing(bore_catalogue=si["bore_catalogue"], port_catalogue=si["port_catalogue"],

@@ -46,21 +46,65 @@ def load_design(path: str | Path | None = None, overrides=None) -> Design:
     return validate_design(parse_design(path, overrides))
 
 
-def design_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Design:
-    """Build and validate a design from an already-parsed TOML mapping (tests, programmatic variants)."""
-    return validate_design(parse_design_mapping(raw, source))
+def design_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>", geometry_from: Design | None = None) -> Design:
+    """Build and validate a design from an already-parsed TOML mapping (tests, programmatic variants).
+
+    ``geometry_from``: a validated design whose kinematic inputs may equal this one's; when they do
+    (:func:`geometry_signature`), its geometry verdict and joint ranges are reused instead of redone
+    (design-space studies: ``explore``).
+    """
+    return validate_design(parse_design_mapping(raw, source), geometry_from)
 
 
-def validate_design(design: Design) -> Design:
+#: cylinder keys the kinematics (joint ranges, geometry checks) does not read
+NON_KINEMATIC_CYLINDER_KEYS = frozenset(("bore_mm", "rod_mm", "piston_rod_mass_kg", "radial_clearance_um",
+                                         "head_dead_volume_cm3", "rod_dead_volume_cm3"))
+
+
+def geometry_signature(raw: Mapping[str, Any]) -> str:
+    """A canonical text of every raw key the kinematics reads (links, joints, linkage, the cylinders'
+    pins and lengths): two designs with the same signature have the same joint ranges and geometry verdict."""
+    import json
+
+    cyl = raw.get("cylinders") if isinstance(raw.get("cylinders"), dict) else {}
+    cyl = {j: ({k: v for k, v in c.items() if k not in NON_KINEMATIC_CYLINDER_KEYS} if isinstance(c, dict) else c)
+           for j, c in cyl.items()}
+    return json.dumps({"links": raw.get("links"), "joints": raw.get("joints"), "linkage": raw.get("linkage"),
+                       "cylinders": cyl}, sort_keys=True, default=repr)
+
+
+def validate_design(design: Design, geometry_from: Design | None = None) -> Design:
     """Geometry that cannot close: linkage triangles, reach, ranges; the wedge soil model.
 
-    Returns the design with its joint ranges computed once and stored.
+    Returns the design with its joint ranges computed once and stored. With ``geometry_from`` (a
+    validated design with the same :func:`geometry_signature`) the geometry checks and the ranges
+    are taken from it; the wedge model is checked either way (it depends on the soil).
     """
+    validate_uncertainty(design)
+    if geometry_from is not None and geometry_from.ranges_rad and \
+            geometry_signature(geometry_from.raw) == geometry_signature(design.raw):
+        if design.soil.model == "wedge":
+            validate_wedge(design)
+        return dataclasses.replace(design, ranges_rad=geometry_from.ranges_rad)
     validate_geometry(design)
     if design.soil.model == "wedge":
         validate_wedge(design)
     ranges = kinematics.joint_ranges(design)
     return dataclasses.replace(design, ranges_rad=tuple(tuple(float(v) for v in row) for row in ranges))
+
+
+def validate_uncertainty(design: Design) -> None:
+    """The design file's ``[uncertainty]`` table (Monte Carlo inputs of ``explore``), if any, names
+    continuous keys with valid distributions (:func:`excavator_sizing.study.parse_distribution`)."""
+    table = design.raw.get("uncertainty") if isinstance(design.raw, Mapping) else None
+    if table is None:
+        return
+    from .study import parse_distribution
+
+    if not isinstance(table, dict):
+        raise DesignError("uncertainty", "must be a table of KEY = { dist = ..., ... } (see README: study files)")
+    for key, entry in table.items():
+        parse_distribution(key, entry, "uncertainty")
 
 
 def validate_wedge(design: Design) -> None:

@@ -724,3 +724,40 @@ def test_issue8_keys_default_when_left_out(tmp_path):
     assert all(c.counterbalance_setting_pa == 0.0 for c in d.cylinders)
     # the bundled file's floor is the default
     assert load_design().joints.min_transmission_angle_rad == d.joints.min_transmission_angle_rad
+
+# ----------------------------------------------------------------------------- geometry reuse (issue 10)
+
+
+@pytest.mark.parametrize("override,reused", [("pump.supply_pressure_mpa=12", True), ("cylinders.boom.bore_mm=70", True),
+                                             ("cylinders.boom.stroke_mm=420", False), ("links.boom.length_mm=1150", False),
+                                             ("joints.bucket.nominal_deg=50", False)])
+def test_geometry_from_reuses_only_the_same_kinematics(override, reused):
+    """A design built with ``geometry_from`` equals the design loaded from scratch (reference:
+    load_design), whether the geometry was reused (same kinematic inputs) or recomputed."""
+    import dataclasses
+
+    from excavator_sizing import design as dm
+    from excavator_sizing import validation as va
+
+    base = load_design()
+    raw = dm.read_toml(REFERENCE_DESIGN, "design file", "")[0]
+    fresh = load_design(overrides=[override])
+    built = va.design_from_mapping(dm.apply_overrides(raw, [override]), str(REFERENCE_DESIGN), geometry_from=base)
+    assert dataclasses.replace(built, sha256=fresh.sha256) == fresh
+    assert built.ranges_rad == fresh.ranges_rad
+    assert (va.geometry_signature(built.raw) == va.geometry_signature(base.raw)) is reused
+    if not reused:
+        assert fresh.ranges_rad != base.ranges_rad  # the override changes the ranges: the test can fail
+
+
+def test_geometry_from_does_not_skip_a_geometry_error():
+    from excavator_sizing import design as dm
+    from excavator_sizing import validation as va
+
+    base = load_design()
+    raw = dm.read_toml(REFERENCE_DESIGN, "design file", "")[0]
+    with pytest.raises(DesignError) as fresh:
+        load_design(overrides=["linkage.coupler_mm=5"])
+    with pytest.raises(DesignError) as e:
+        va.design_from_mapping(dm.apply_overrides(raw, ["linkage.coupler_mm=5"]), "", geometry_from=base)
+    assert (e.value.key, str(e.value)) == (fresh.value.key, str(fresh.value))
