@@ -25,7 +25,8 @@ from excavator_sizing.design import REFERENCE_DESIGN, DesignError, load_design, 
 
 #: the bundled design made to pass every limit at its 10 s cycle (as in test_cli)
 PASSING = ("engine.rated_power_hp=40", "cylinders.arm.bore_mm=76.2", "cylinders.bucket.bore_mm=82.55",
-           "cylinders.arm.rod_mm=38.1", "cylinders.bucket.rod_mm=44.45")
+           "cylinders.arm.rod_mm=38.1", "cylinders.bucket.rod_mm=44.45", "cylinders.boom.rod_mm=38.1",
+           "cylinders.arm.counterbalance_setting_mpa=17")
 
 
 def sets_args(sets):
@@ -59,7 +60,7 @@ def context(vary=(), sets=(), size=False, mode="grid", seed=0, n=None, study_fil
 
 
 def test_grid_point_equals_check_with_the_same_set():
-    r = run_cli("explore", "-j", "1", "--vary", "duty.cycle_time_s=12,30", "--vary", "pump.supply_pressure_mpa=12:16:2",
+    r = run_cli("explore", "-j", "1", "--vary", "duty.cycle_time_s=4,30", "--vary", "pump.supply_pressure_mpa=12:16:2",
                 *sets_args(PASSING))
     assert r.exit_code == 0, r.output
     rows = read_rows(r.stdout)
@@ -274,7 +275,8 @@ def test_varying_the_soil_name_replaces_the_soil_properties():
     ctx = context(vary=["soil.name=sandy-loam,gravel"])
     rows = list(ex.run(ctx, jobs=1))
     base = sizing.check_design(load_design())
-    assert rows[0]["engine_power_margin"] == base.limits[0]["margin"]  # the thesis's soil is the bundled one
+    engine = next(x for x in base.limits if x["id"] == "engine_power")
+    assert rows[0]["engine_power_margin"] == engine["margin"]  # the thesis's soil is the bundled one
     assert rows[1]["reason"] == ""
     # gravel's soil-tool friction turns the tip force: the digging-case cylinder pressure changes
     assert rows[1]["boom_cylinder_pressure_margin"] != rows[0]["boom_cylinder_pressure_margin"]

@@ -29,7 +29,7 @@ def raw():
 
 @pytest.fixture(scope="module")
 def rows(raw):
-    keys = ["pump.supply_pressure_mpa", "pump.efficiency", "engine.rated_power_hp", "soil.edge_angle_deg"]
+    keys = ["pump.supply_pressure_mpa", "pump.efficiency", "engine.rated_power_hp", "soil.critical_force_kn"]
     return {(r["key"], r["output"]): r for r in se.run(raw, [], keys, STEP, jobs=1)}
 
 
@@ -40,15 +40,17 @@ def outputs_at(key, value):
 
 
 def test_elasticity_is_the_central_difference_computed_here(rows):
-    key, x0 = "soil.edge_angle_deg", 170.0
+    key, x0 = "soil.critical_force_kn", 4.5
     h = STEP * x0
     (c_lo, s_lo), (c_hi, s_hi), (c0, s0) = outputs_at(key, x0 - h), outputs_at(key, x0 + h), outputs_at(key, x0)
+    moved = 0
     for i, j in enumerate(("boom", "arm", "bucket")):
         y0, ym, yp = (s.cylinders[i]["optimal_bore_mm"] for s in (s0, s_lo, s_hi))
         expected = (yp - ym) / (2 * h) * x0 / y0
         assert rows[(key, f"{j}_optimal_bore_mm")]["elasticity"] == pytest.approx(expected, rel=1e-12, abs=1e-15)
-        assert abs(expected) > 0.05  # the edge angle matters: the test can fail
-    m = [c.limits[0]["margin"] for c in (c_lo, c_hi)]
+        moved += abs(expected) > 0.05  # the digging force sets some bores: the test can fail
+    assert moved >= 1
+    m = [next(x["margin"] for x in c.limits if x["id"] == "engine_power") for c in (c_lo, c_hi)]
     assert rows[(key, "engine_power_margin")]["elasticity"] == pytest.approx((m[1] - m[0]) / (2 * h) * x0, abs=1e-12)
 
 
@@ -60,18 +62,24 @@ def test_closed_forms_of_the_central_differences(rows):
     assert rows[("pump.supply_pressure_mpa", "design_peak_power_W")]["elasticity"] == pytest.approx(1.0, rel=1e-9)
     assert rows[("pump.supply_pressure_mpa", "design_peak_flow_m3_s")]["elasticity"] == pytest.approx(0.0, abs=1e-9)
     # engine margin m = 1 - P / R: x0 dm/dR by central difference = P R / (R^2 - h^2) = (P / R) / (1 - s^2)
-    p_over_r = 1.0 - sizing.check_design(load_design()).limits[0]["margin"]
+    p_over_r = 1.0 - next(x["margin"] for x in sizing.check_design(load_design()).limits if x["id"] == "engine_power")
     assert rows[("engine.rated_power_hp", "engine_power_margin")]["elasticity"] == pytest.approx(p_over_r / (1 - s * s), rel=1e-9)
-    # bores against supply pressure (Eq 6.29): the arm and bucket push, the boom pulls (annulus)
+    # bores against supply pressure (Eq 6.29): a bore set by a driving load scales with p_s (full piston
+    # area when it pushes, the annulus when it pulls); a bore set by a held load (sized at the port
+    # relief) does not depend on p_s at all
     size0 = sizing.size_design(load_design())
     for i, j in enumerate(("boom", "arm", "bucket")):
         c = size0.cylinders[i]
         d0, dr = c["optimal_bore_mm"], c["rod_mm"]
-        pulls = c["peak_pull_force_N"] > c["peak_push_force_N"]
+        got = rows[("pump.supply_pressure_mpa", f"{j}_optimal_bore_mm")]["elasticity"]
+        if c["optimal_bore_holding_mm"] == d0:
+            assert got == 0.0
+            continue
+        pulls = c["optimal_bore_full_area_mm"] != d0
         k = d0 ** 2 - (dr ** 2 if pulls else 0.0)
         d = lambda f: math.sqrt(k / f + (dr ** 2 if pulls else 0.0))  # noqa: E731
         expected = (d(1 + s) - d(1 - s)) / (2 * s) / d0
-        assert rows[("pump.supply_pressure_mpa", f"{j}_optimal_bore_mm")]["elasticity"] == pytest.approx(expected, rel=1e-6)
+        assert got == pytest.approx(expected, rel=1e-6)
 
 
 def test_a_key_at_its_bound_uses_a_one_sided_difference(raw):
@@ -125,9 +133,9 @@ def test_tasks_reject_a_key_without_value(raw):
 
 
 def test_absolute_step_is_in_the_keys_unit(raw):
-    rows = se.run(raw, [], ["soil.edge_angle_deg"], 0.5, jobs=1, absolute=True)
+    rows = se.run(raw, [], ["soil.critical_force_kn"], 0.25, jobs=1, absolute=True)
     r = next(r for r in rows if r["output"] == "bucket_optimal_bore_mm")
-    assert r["step"] == 0.5
-    lo = sizing.size_design(load_design(overrides=[("soil.edge_angle_deg", 169.5)])).cylinders[2]["optimal_bore_mm"]
-    hi = sizing.size_design(load_design(overrides=[("soil.edge_angle_deg", 170.5)])).cylinders[2]["optimal_bore_mm"]
-    assert r["derivative"] == pytest.approx((hi - lo) / 1.0, rel=1e-12)
+    assert r["step"] == 0.25
+    lo = sizing.size_design(load_design(overrides=[("soil.critical_force_kn", 4.25)])).cylinders[2]["optimal_bore_mm"]
+    hi = sizing.size_design(load_design(overrides=[("soil.critical_force_kn", 4.75)])).cylinders[2]["optimal_bore_mm"]
+    assert r["derivative"] == pytest.approx((hi - lo) / 0.5, rel=1e-12) and hi > lo
