@@ -144,7 +144,10 @@ def _two_keys(df: pd.DataFrame, keys: list, ids: list, path: Path) -> Path:
         if np.nanmin(feas) < 0.5 < np.nanmax(feas):
             # the smallest margin of a point is >= 0 exactly where it passes: its zero contour interpolates the
             # boundary between grid points (a limit without a margin fails: -1; a point that did not validate: masked)
+            # only the limits that change sign on the grid bound the feasible region: one that never
+            # fails here (its margin may sit just above 0 everywhere) would flatten the interpolation
             cols = [f"{i}_margin" for i in ids if f"{i}_margin" in df]
+            cols = [c for c in cols if np.nanmin(df[c].to_numpy(float), initial=np.inf) < 0 or df[c].isna().any()]
             smallest = np.full(shape, np.nan)
             if cols:
                 vals = df[cols].to_numpy(float)
@@ -154,7 +157,9 @@ def _two_keys(df: pd.DataFrame, keys: list, ids: list, path: Path) -> Path:
                 ynum, xnum = ylab is None, xlab is None
                 for a, b, v in zip(df[ky], df[kx], vals):
                     smallest[iy[float(a) if ynum else a], ix[float(b) if xnum else b]] = v
-            ax.contour(xpos, ypos, np.ma.masked_invalid(smallest), levels=[0.0], colors="k", linewidths=3.0, zorder=2)
+            # level just below 0: a passing limit may sit at a margin of exactly 0 (a setting chosen to meet it)
+            ax.contour(xpos, ypos, np.ma.masked_invalid(smallest), levels=[-1e-9], colors="k", linewidths=3.0, linestyles="solid",
+                       zorder=2)
             handles.append(Line2D([], [], color="k", lw=3, label="feasible boundary (smallest margin = 0)"))
         cmap = plt.get_cmap("tab10")
         n = 0
