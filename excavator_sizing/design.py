@@ -609,6 +609,103 @@ def apply_overrides(raw: dict, overrides) -> dict:
     return out
 
 
+# ----------------------------------------------------------------------------- study keys and [uncertainty]
+
+DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("low", "high"), "triangular": ("low", "mode", "high")}
+#: design keys a study must not vary: text and lists (vary their listed values instead where they have choices)
+NOT_VARIABLE = {"design.name", "design.title", "design.assumptions", "duty.digging_cases"}
+
+
+def key_spec(key: str) -> F:
+    """The schema entry of a dotted design key (pins and points by coordinate: ``...barrel_pin.x_mm``)."""
+    node: Any = SCHEMA
+    parts = key.split(".")
+    for i, p in enumerate(parts):
+        if isinstance(node, tuple):
+            node = node[1]
+        if isinstance(node, F) and node.kind in ("pin", "point"):
+            node = {"x_mm": F(scale=1e-3, hint="a coordinate in millimetres"),
+                    "y_mm": F(scale=1e-3, hint="a coordinate in millimetres")}
+        if not isinstance(node, dict) or p not in node:
+            options = list(node) if isinstance(node, dict) else []
+            close = difflib.get_close_matches(p, options, n=1, cutoff=0.5)
+            hint = f"; did you mean '{'.'.join(parts[:i] + [close[0]])}'?" if close else ""
+            raise DesignError(key, "unknown design key" + hint)
+        node = node[p]
+    if isinstance(node, tuple):
+        node = node[1]
+    if isinstance(node, dict) or (isinstance(node, F) and node.kind in ("pin", "point")):
+        raise DesignError(key, "is a table, not a value; vary one of its keys, e.g. " + key + ".x_mm" if isinstance(node, F)
+                          else "is a table, not a value; vary one of its keys")
+    return node
+
+
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """An uncertain input: ``normal`` (mean, sd), ``uniform`` (low, high) or ``triangular`` (low, mode, high)."""
+
+    key: str
+    kind: str
+    params: tuple
+
+    def sample(self, rng) -> float:
+        """One draw from ``rng`` (a numpy.random.Generator)."""
+        if self.kind == "normal":
+            return float(rng.normal(*self.params))
+        if self.kind == "uniform":
+            return float(rng.uniform(*self.params))
+        lo, mode, hi = self.params
+        return float(rng.triangular(lo, mode, hi))
+
+    def describe(self) -> str:
+        names = DISTRIBUTIONS[self.kind]
+        return f"{self.kind}(" + ", ".join(f"{n}={v:g}" for n, v in zip(names, self.params)) + ")"
+
+
+def parse_distribution(key: str, entry: Any, where: str = "uncertain") -> Distribution:
+    spec = key_spec(key)
+    if key in NOT_VARIABLE or spec.kind != "float":
+        raise DesignError(f"{where}.{key}", f"is not a continuous numeric key ({spec.kind}); a distribution needs one")
+    if not isinstance(entry, dict) or "dist" not in entry:
+        raise DesignError(f"{where}.{key}", "give a table such as { dist = \"normal\", mean = 4.5, sd = 0.5 }")
+    kind = entry["dist"]
+    if kind not in DISTRIBUTIONS:
+        raise DesignError(f"{where}.{key}.dist", f"must be one of {', '.join(DISTRIBUTIONS)}, got {kind!r}")
+    names = DISTRIBUTIONS[kind]
+    extra = set(entry) - set(names) - {"dist"}
+    if extra:
+        raise DesignError(f"{where}.{key}.{sorted(extra)[0]}", f"unknown parameter for {kind}; give {', '.join(names)}")
+    params = []
+    for n in names:
+        if n not in entry:
+            raise DesignError(f"{where}.{key}.{n}", f"missing; a {kind} distribution needs {', '.join(names)}")
+        v = entry[n]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise DesignError(f"{where}.{key}.{n}", f"must be a finite number, got {v!r}")
+        params.append(float(v))
+    if kind == "normal" and not params[1] > 0:
+        raise DesignError(f"{where}.{key}.sd", f"must be > 0, got {params[1]:g}")
+    if kind == "uniform" and not params[0] < params[1]:
+        raise DesignError(f"{where}.{key}.high", f"must be greater than low ({params[0]:g}), got {params[1]:g}")
+    if kind == "triangular" and not (params[0] <= params[1] <= params[2] and params[0] < params[2]):
+        raise DesignError(f"{where}.{key}.mode", f"need low <= mode <= high with low < high, got {params[0]:g}, {params[1]:g}, {params[2]:g}")
+    return Distribution(key, kind, tuple(params))
+
+
+def _check_uncertainty(raw: Mapping) -> None:
+    """The design file's optional ``[uncertainty]`` table (Monte Carlo inputs of ``explore``; not part
+    of the machine): every entry a continuous key with a valid distribution."""
+    table = raw.get("uncertainty")
+    if table is None:
+        return
+    if not isinstance(table, dict):
+        raise DesignError("uncertainty", "must be a table of KEY = { dist = ..., ... } (see README: study files)")
+    for key, entry in table.items():
+        parse_distribution(key, entry, "uncertainty")
+
+
 # ----------------------------------------------------------------------------- build
 
 
@@ -652,8 +749,7 @@ def _named_soil(raw: dict) -> dict:
 
 def _build(raw: dict, source: str, digest: str) -> Design:
     raw = _named_soil(raw)
-    # [uncertainty]: Monte Carlo inputs of explore, not part of the machine; kept in Design.raw and
-    # checked one layer up (validation.validate_uncertainty)
+    _check_uncertainty(raw)  # [uncertainty]: Monte Carlo inputs of explore, kept in Design.raw, not parsed as the machine
     p = _parse({k: v for k, v in raw.items() if k != "uncertainty"}, SCHEMA, "")
     links = Links(*(Link(**{
         "length_m": p["links"][j]["length_mm"],

@@ -27,37 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from .design import SCHEMA, SOIL_TABLE_KEYS, DesignError, F, read_toml, soil_table
+from .design import (DISTRIBUTIONS, NOT_VARIABLE, SOIL_TABLE_KEYS, DesignError, Distribution, F, key_spec,  # noqa: F401
+                     parse_distribution, read_toml, soil_table)
 
-DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("low", "high"), "triangular": ("low", "mode", "high")}
-#: design keys a study must not vary: text and lists (vary their listed values instead where they have choices)
-NOT_VARIABLE = {"design.name", "design.title", "design.assumptions", "duty.digging_cases"}
-
-
-def key_spec(key: str) -> F:
-    """The schema entry of a dotted design key (pins and points by coordinate: ``...barrel_pin.x_mm``)."""
-    node: Any = SCHEMA
-    parts = key.split(".")
-    for i, p in enumerate(parts):
-        if isinstance(node, tuple):
-            node = node[1]
-        if isinstance(node, F) and node.kind in ("pin", "point"):
-            node = {"x_mm": F(scale=1e-3, hint="a coordinate in millimetres"),
-                    "y_mm": F(scale=1e-3, hint="a coordinate in millimetres")}
-        if not isinstance(node, dict) or p not in node:
-            import difflib
-
-            options = list(node) if isinstance(node, dict) else []
-            close = difflib.get_close_matches(p, options, n=1, cutoff=0.5)
-            hint = f"; did you mean '{'.'.join(parts[:i] + [close[0]])}'?" if close else ""
-            raise DesignError(key, "unknown design key" + hint)
-        node = node[p]
-    if isinstance(node, tuple):
-        node = node[1]
-    if isinstance(node, dict) or (isinstance(node, F) and node.kind in ("pin", "point")):
-        raise DesignError(key, "is a table, not a value; vary one of its keys, e.g. " + key + ".x_mm" if isinstance(node, F)
-                          else "is a table, not a value; vary one of its keys")
-    return node
 
 
 def _numeric(key: str, spec: F) -> bool:
@@ -150,60 +122,6 @@ def parse_vary(text: str) -> tuple[str, list]:
     if any(not s for s in items):
         raise DesignError(key, f"an empty value in the list {rhs!r}")
     return key, listed_values(key, items)
-
-
-# ----------------------------------------------------------------------------- distributions
-
-
-@dataclass(frozen=True)
-class Distribution:
-    """An uncertain input: ``normal`` (mean, sd), ``uniform`` (low, high) or ``triangular`` (low, mode, high)."""
-
-    key: str
-    kind: str
-    params: tuple
-
-    def sample(self, rng: np.random.Generator) -> float:
-        if self.kind == "normal":
-            return float(rng.normal(*self.params))
-        if self.kind == "uniform":
-            return float(rng.uniform(*self.params))
-        lo, mode, hi = self.params
-        return float(rng.triangular(lo, mode, hi))
-
-    def describe(self) -> str:
-        names = DISTRIBUTIONS[self.kind]
-        return f"{self.kind}(" + ", ".join(f"{n}={v:g}" for n, v in zip(names, self.params)) + ")"
-
-
-def parse_distribution(key: str, entry: Any, where: str = "uncertain") -> Distribution:
-    spec = key_spec(key)
-    if key in NOT_VARIABLE or spec.kind != "float":
-        raise DesignError(f"{where}.{key}", f"is not a continuous numeric key ({spec.kind}); a distribution needs one")
-    if not isinstance(entry, dict) or "dist" not in entry:
-        raise DesignError(f"{where}.{key}", "give a table such as { dist = \"normal\", mean = 4.5, sd = 0.5 }")
-    kind = entry["dist"]
-    if kind not in DISTRIBUTIONS:
-        raise DesignError(f"{where}.{key}.dist", f"must be one of {', '.join(DISTRIBUTIONS)}, got {kind!r}")
-    names = DISTRIBUTIONS[kind]
-    extra = set(entry) - set(names) - {"dist"}
-    if extra:
-        raise DesignError(f"{where}.{key}.{sorted(extra)[0]}", f"unknown parameter for {kind}; give {', '.join(names)}")
-    params = []
-    for n in names:
-        if n not in entry:
-            raise DesignError(f"{where}.{key}.{n}", f"missing; a {kind} distribution needs {', '.join(names)}")
-        v = entry[n]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise DesignError(f"{where}.{key}.{n}", f"must be a finite number, got {v!r}")
-        params.append(float(v))
-    if kind == "normal" and not params[1] > 0:
-        raise DesignError(f"{where}.{key}.sd", f"must be > 0, got {params[1]:g}")
-    if kind == "uniform" and not params[0] < params[1]:
-        raise DesignError(f"{where}.{key}.high", f"must be greater than low ({params[0]:g}), got {params[1]:g}")
-    if kind == "triangular" and not (params[0] <= params[1] <= params[2] and params[0] < params[2]):
-        raise DesignError(f"{where}.{key}.mode", f"need low <= mode <= high with low < high, got {params[0]:g}, {params[1]:g}, {params[2]:g}")
-    return Distribution(key, kind, tuple(params))
 
 
 # ----------------------------------------------------------------------------- the study

@@ -80,7 +80,6 @@ def validate_design(design: Design, geometry_from: Design | None = None) -> Desi
     validated design with the same :func:`geometry_signature`) the geometry checks and the ranges
     are taken from it; the wedge model is checked either way (it depends on the soil).
     """
-    validate_uncertainty(design)
     if geometry_from is not None and geometry_from.ranges_rad and \
             geometry_signature(geometry_from.raw) == geometry_signature(design.raw):
         if design.soil.model == "wedge":
@@ -91,20 +90,6 @@ def validate_design(design: Design, geometry_from: Design | None = None) -> Desi
         validate_wedge(design)
     ranges = kinematics.joint_ranges(design)
     return dataclasses.replace(design, ranges_rad=tuple(tuple(float(v) for v in row) for row in ranges))
-
-
-def validate_uncertainty(design: Design) -> None:
-    """The design file's ``[uncertainty]`` table (Monte Carlo inputs of ``explore``), if any, names
-    continuous keys with valid distributions (:func:`excavator_sizing.study.parse_distribution`)."""
-    table = design.raw.get("uncertainty") if isinstance(design.raw, Mapping) else None
-    if table is None:
-        return
-    from .study import parse_distribution
-
-    if not isinstance(table, dict):
-        raise DesignError("uncertainty", "must be a table of KEY = { dist = ..., ... } (see README: study files)")
-    for key, entry in table.items():
-        parse_distribution(key, entry, "uncertainty")
 
 
 def validate_wedge(design: Design) -> None:
