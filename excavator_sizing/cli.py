@@ -1176,6 +1176,11 @@ def compare(a, b, fmt, show_all, quiet):
     if result["identical"]:
         click.echo("no differences: the same keys, outputs and limits")
         return
+    def _cell_text(v):  # one value of a key or an output, as the CSV writes it (9 significant digits)
+        if v is None:
+            return "-"
+        return _cell_csv(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
     click.echo(f"keys that differ: {len(result['keys'])}")
     for r in result["keys"]:
         click.echo(f"  {r['key']}: {_cell_text(r['a'])} -> {_cell_text(r['b'])}")
