@@ -84,13 +84,32 @@ def _from_summary(s: dict, label: str) -> dict:
     outputs.append(("sized_peak_flow_m3_s", "m3/s", (s.get("pump") or {}).get("peak_flow_m3_s")))
     for row in s.get("power", []):
         b = row.get("basis")
+        if "bores" in row:  # one row per bores (sized, design)
+            which = row["bores"]
+            outputs.append((f"{which}_peak_power_{b}_W", "W", row.get("peak_power_W")))
+            outputs.append((f"{which}_minimum_cycle_time_{b}_s", "s", row.get("minimum_cycle_time_s")))
+            continue
         outputs.append((f"sized_peak_power_{b}_W", "W", row.get("peak_power_W")))
         outputs.append((f"design_peak_power_{b}_W", "W", row.get("peak_power_design_bores_W")))
         outputs.append((f"sized_minimum_cycle_time_{b}_s", "s", row.get("minimum_cycle_time_s")))
         outputs.append((f"design_minimum_cycle_time_{b}_s", "s", row.get("minimum_cycle_time_design_bores_s")))
+
+    def margin(r):  # a report stores margins in percent
+        if "margin" in r:
+            return r["margin"]
+        return None if r.get("margin_percent") is None else r["margin_percent"] / 100.0
+
     limits = [{"id": r.get("id") or r.get("name"), "name": r.get("name"), "unit": r.get("unit"), "value": r.get("value"),
-               "margin": r.get("margin"), "passed": r.get("passed"), "from_name": "id" not in r} for r in s.get("limits", [])]
+               "margin": margin(r), "passed": r.get("passed"), "from_name": "id" not in r} for r in s.get("limits", [])]
     return {"label": label, "kind": "report", "sha256": d.get("sha256"), "keys": keys, "outputs": outputs, "limits": limits, "passed": s.get("verdict") == "pass"}
+
+
+def _same(a, b) -> bool:
+    """Equal, or numbers equal to 1e-9 relative (a report folder stores margins in percent)."""
+    num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)  # noqa: E731
+    if num(a) and num(b):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
 
 
 def _change(a, b):
@@ -109,7 +128,7 @@ def compare(a_path, b_path) -> dict:
         b = {**b, "keys": {"design.sha256": b["sha256"]}}
     for k in sorted(set(a["keys"]) | set(b["keys"])):
         va, vb = a["keys"].get(k), b["keys"].get(k)
-        if va != vb:
+        if va != vb:  # keys exactly (12 and 12.0 are the same value)
             keys.append({"key": k, "a": va, "b": vb})
     outputs = []
     bo = {q: (u, v) for q, u, v in b["outputs"]}
@@ -121,7 +140,7 @@ def compare(a_path, b_path) -> dict:
         vb = bo.get(q, (u, None))[1]
         ch, rel = _change(va, vb)
         outputs.append({"quantity": q, "unit": u, "a": va, "b": vb, "change": ch, "relative_change": rel,
-                        "differs": va != vb})
+                        "differs": not _same(va, vb)})
     limits = []
     if any(r.get("from_name") for r in a["limits"] + b["limits"]):  # an older report without limit ids: match by name
         a = {**a, "limits": [{**r, "id": r["name"]} for r in a["limits"]]}
@@ -135,7 +154,7 @@ def compare(a_path, b_path) -> dict:
         limits.append({"id": i, "unit": ra.get("unit") or rb.get("unit"), "a_value": ra.get("value"), "b_value": rb.get("value"),
                        "a_margin": ra.get("margin"), "b_margin": rb.get("margin"), "margin_change": ch,
                        "a_passed": ra.get("passed"), "b_passed": rb.get("passed"),
-                       "differs": (ra.get("value"), ra.get("margin"), ra.get("passed")) != (rb.get("value"), rb.get("margin"), rb.get("passed"))})
+                       "differs": not all(_same(ra.get(k), rb.get(k)) for k in ("value", "margin", "passed"))})
     return {"a": a["label"], "b": b["label"], "a_passed": a["passed"], "b_passed": b["passed"],
             "keys": keys, "outputs": outputs, "limits": limits,
             "identical": not keys and not any(r["differs"] for r in outputs + limits)}
