@@ -102,6 +102,49 @@ def sizing_per_sample(samples: list) -> None:
         print(f"{n:>8} {t:>16.2f} {t / n * 1e6:>16.1f}")
 
 
+def _grid_time_per_point(n_side: int, jobs: int) -> float:
+    raw, _ = read_toml(REFERENCE_DESIGN, "design file", "")
+    study = st.build_study(raw, [], [f"duty.cycle_time_s=5:30:{n_side}", f"pump.supply_pressure_mpa=10:17:{n_side}"])
+    ctx = ex.Context(raw=st.base_mapping(raw, study), source=str(REFERENCE_DESIGN), study=study, n_points=study.n_grid)
+    t0 = time.perf_counter()
+    n = sum(1 for _ in ex.run(ctx, jobs=jobs))
+    return (time.perf_counter() - t0) / n
+
+
+def _peak_rss_mb(n: int, jobs: int) -> float:
+    code = ("import resource, subprocess, sys; "
+            f"r = subprocess.run([{str(EXE)!r}, 'explore', '-q', '-j', '{jobs}', '--set', 'duty.samples=101', "
+            f"'--vary', 'duty.cycle_time_s=5:30:{n}'], stdout=subprocess.DEVNULL); "
+            "print(max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, "
+            "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return int(out.stdout.strip()) / 1024
+
+
+def measure(quick: bool = False) -> list[dict]:
+    """Rows for benchmarks/run_all.py: a grid point's time on every core against one check (load +
+    check_design) in the same run; peak RSS of a large study against a small one (flat: ratio ~1);
+    size_design time per sample at many samples against 1001 (linear: ratio ~1)."""
+    jobs = ex.default_jobs()
+    t_check = best_of(lambda: sizing.check_design(es.load_design(overrides=["duty.cycle_time_s=12"])), 3 if quick else 5)
+    t_point = _grid_time_per_point(6 if quick else 20, jobs)
+    small, large = (100, 400) if quick else (1000, 4000)
+    rss_small, rss_large = _peak_rss_mb(small, jobs), _peak_rss_mb(large, jobs)
+    big = 20001 if quick else 100001
+    per = {}
+    for n in (1001, big):
+        design = es.load_design(overrides=[f"duty.samples={n}"])
+        per[n] = best_of(lambda: sizing.size_design(design), 1 if n > 20001 else 2) / n
+    return [
+        {"quantity": f"explore, cycle time x supply pressure grid, wall per point on {jobs} processes [ms]",
+         "tool": t_point * 1e3, "baseline": t_check * 1e3, "baseline_is": "one load_design + check_design"},
+        {"quantity": f"explore peak RSS, {large} points [MB]", "tool": rss_large, "baseline": rss_small,
+         "baseline_is": f"the same study with {small} points"},
+        {"quantity": f"size_design per sample, {big} samples [us]", "tool": per[big] * 1e6, "baseline": per[1001] * 1e6,
+         "baseline_is": "per sample at 1001 samples"},
+    ]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="smaller studies (a smoke run)")

@@ -998,14 +998,14 @@ LARGE_RUN_SAMPLES = 20_000
 # ----------------------------------------------------------------------------- explore, sensitivity, compare
 
 
-def _study_inputs(design_path, sets, vary, study_path, need_uncertain=False):
+def _study_inputs(design_path, sets, vary, study_path, need_uncertain=False, uncertain=()):
     """The design's raw mapping and the checked study (bad study: one DesignError line, nothing written)."""
     from . import study as st
     from .design import apply_overrides, read_toml
 
     path = Path(design_path) if design_path is not None else REFERENCE_DESIGN
     raw, _ = read_toml(path, "design file", f"give an existing file or run 'excavator-size init {path}'")
-    study = st.build_study(raw, sets, vary, study_path, need_uncertain=need_uncertain)
+    study = st.build_study(raw, sets, vary, study_path, need_uncertain=need_uncertain, uncertain_args=uncertain)
     base = apply_overrides(raw, list(study.sets))  # unknown --set keys fail here, before anything runs
     from .validation import design_from_mapping
 
@@ -1028,10 +1028,10 @@ def _out_folder(out):
 @main.command(epilog="""
 \b
 Examples:
-  excavator-size explore --vary duty.cycle_time_s=5:30:26 --out cycle/
-  excavator-size explore --vary duty.cycle_time_s=10:30:21 --vary pump.supply_pressure_mpa=10:17:8 --out grid/
+  excavator-size explore --vary duty.cycle_time_s=10:30:5 --out cycle/
+  excavator-size explore --vary duty.cycle_time_s=10:30:3 --vary pump.supply_pressure_mpa=12:16:3 --out grid/
   excavator-size explore --vary soil.name=sandy-loam,clay,loam,gravel --size > soils.csv
-  excavator-size explore --study study.toml --monte-carlo 1000 --seed 1 --out mc/
+  excavator-size explore --uncertain soil.critical_force_kn=normal:4.5:0.5 --monte-carlo 8 --seed 1 --out mc/
 \b
 Without --out the CSV streams to stdout. Exit codes: 0 the study ran (whatever the verdicts), 2 a bad study.
 """)
@@ -1042,6 +1042,9 @@ Without --out the CSV streams to stdout. Exit codes: 0 the study ran (whatever t
 @click.option("--study", "study_path", metavar="FILE", default=None,
               help="Study file (TOML): [vary] axes and [uncertain] distributions (see README).")
 @click.option("--size", "do_size", is_flag=True, help="Also size every point as `size` does (bores, flow, power, cycle time).")
+@click.option("--uncertain", "uncertain", metavar="KEY=DIST:P1:P2[:P3]", multiple=True,
+              help="An uncertain input for --monte-carlo: normal:MEAN:SD, uniform:LOW:HIGH or triangular:LOW:MODE:HIGH "
+                   "(repeatable; wins over the study and design files).")
 @click.option("--monte-carlo", "mc", type=click.IntRange(min=1), default=None, metavar="N",
               help="Draw N samples of the uncertain inputs instead of a grid (sizes every sample).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the Monte Carlo draws.")
@@ -1052,7 +1055,7 @@ Without --out the CSV streams to stdout. Exit codes: 0 the study ran (whatever t
 @click.option("--scheduler", metavar="ADDRESS", default=None,
               help="Run the points on a Dask cluster (pip install 'excavator-sizing[cluster]').")
 @_common_options
-def explore(design_path, vary, study_path, do_size, mc, seed, out, jobs, scheduler, sets, quiet):
+def explore(design_path, vary, study_path, do_size, uncertain, mc, seed, out, jobs, scheduler, sets, quiet):
     """Evaluate a grid of designs (or Monte Carlo samples) as `check` does; one CSV row per point.
 
     Columns: point, the varied keys (dotted names, file units), passed, reason (why a point did not
@@ -1061,7 +1064,7 @@ def explore(design_path, vary, study_path, do_size, mc, seed, out, jobs, schedul
     from . import explore as ex
     from . import study as st
 
-    path, raw, study = _study_inputs(design_path, sets, vary, study_path, need_uncertain=mc is not None)
+    path, raw, study = _study_inputs(design_path, sets, vary, study_path, need_uncertain=mc is not None, uncertain=uncertain)
     if mc is None and not study.axes:
         raise InputError("--vary", "nothing to explore; give --vary KEY=START:STOP:N (or a [vary] table with --study) "
                                    "or --monte-carlo N")
@@ -1089,10 +1092,10 @@ def explore(design_path, vary, study_path, do_size, mc, seed, out, jobs, schedul
 @main.command(epilog="""
 \b
 Examples:
-  excavator-size sensitivity                                   # every numeric key, 1 % steps
-  excavator-size sensitivity --key soil.edge_angle_deg --key joints.min_transmission_angle_deg
-  excavator-size sensitivity --step 0.05 --format csv > sensitivity.csv
-  excavator-size sensitivity --out sens/                       # sensitivity.csv, ranked.csv, tornado.png
+  excavator-size sensitivity --key soil.critical_force_kn --key joints.min_transmission_angle_deg
+  excavator-size sensitivity --key pump.efficiency --step 0.05 --format csv > sensitivity.csv
+  excavator-size sensitivity --key engine.rated_power_hp --out sens/    # sensitivity.csv, ranked.csv, tornado.png
+  (without --key: every numeric key of the design, 1 % steps)
 """)
 @_design_option
 @click.option("--key", "keys", metavar="KEY", multiple=True, help="Only these keys (repeatable; default every numeric key).")
@@ -1150,9 +1153,11 @@ def sensitivity(design_path, keys, step, absolute, out, jobs, fmt, sets, quiet):
 @main.command(epilog="""
 \b
 Examples:
+  excavator-size init old.toml
+  excavator-size init new.toml --set engine.rated_power_hp=12
   excavator-size compare old.toml new.toml
-  excavator-size compare reports/jkuat-backhoe reports/my-arm --format json
-  excavator-size compare a.toml b.toml --format csv > diff.csv
+  excavator-size compare old.toml new.toml --format csv > diff.csv
+  (a report folder in place of a design file compares its summary.json)
 """)
 @click.argument("a", metavar="A")
 @click.argument("b", metavar="B")

@@ -115,7 +115,7 @@ def _two_keys(df: pd.DataFrame, keys: list, ids: list, path: Path) -> Path:
 
     def grid_reason():
         g = np.zeros(shape, bool)
-        bad = df["reason"].fillna("").astype(str).str.len().to_numpy() > 0
+        bad = df["reason"].notna().to_numpy()  # an empty cell reads as NaN
         ynum, xnum = ylab is None, xlab is None
         for a, b, v in zip(df[ky], df[kx], bad):
             g[iy[float(a) if ynum else a], ix[float(b) if xnum else b]] = v
@@ -152,7 +152,7 @@ def _two_keys(df: pd.DataFrame, keys: list, ids: list, path: Path) -> Path:
             if cols:
                 vals = df[cols].to_numpy(float)
                 vals = np.where(np.isnan(vals), -1.0, vals).min(axis=1)
-                bad = df["reason"].fillna("").astype(str).str.len().to_numpy() > 0
+                bad = df["reason"].notna().to_numpy()  # an empty cell reads as NaN
                 vals[bad] = np.nan
                 ynum, xnum = ylab is None, xlab is None
                 for a, b, v in zip(df[ky], df[kx], vals):

@@ -167,7 +167,24 @@ def read_study_file(path: str | Path) -> dict:
     return raw
 
 
-def build_study(raw_design: dict, sets, vary=(), study_file: str | Path | None = None, need_uncertain: bool = False) -> Study:
+def parse_uncertain(text: str) -> tuple[str, "Distribution"]:
+    """``KEY=normal:MEAN:SD``, ``KEY=uniform:LOW:HIGH`` or ``KEY=triangular:LOW:MODE:HIGH`` -> (key, Distribution)."""
+    if "=" not in text:
+        raise DesignError(text, "an --uncertain must read KEY=DIST:P1:P2[:P3], e.g. soil.critical_force_kn=normal:4.5:0.5")
+    key, rhs = (x.strip() for x in text.split("=", 1))
+    parts = [x.strip() for x in rhs.split(":")]
+    kind = parts[0]
+    if kind not in DISTRIBUTIONS:
+        raise DesignError(f"uncertain.{key}.dist", f"must be one of {', '.join(DISTRIBUTIONS)}, got {kind!r}")
+    names = DISTRIBUTIONS[kind]
+    if len(parts) - 1 != len(names):
+        raise DesignError(f"uncertain.{key}", f"a {kind} distribution reads {kind}:{':'.join(n.upper() for n in names)}")
+    entry = {"dist": kind, **{n: _as_number(f"uncertain.{key}.{n}", v, n) for n, v in zip(names, parts[1:])}}
+    return key, parse_distribution(key, entry, "uncertain")
+
+
+def build_study(raw_design: dict, sets, vary=(), study_file: str | Path | None = None, need_uncertain: bool = False,
+                uncertain_args=()) -> Study:
     """Check a study against the design schema and return it (every error is one DesignError line)."""
     from .design import parse_override
 
@@ -200,6 +217,9 @@ def build_study(raw_design: dict, sets, vary=(), study_file: str | Path | None =
         uncertain[key] = parse_distribution(key, entry, "uncertainty")
     for key, entry in (file_raw.get("uncertain") or {}).items():
         uncertain[key] = parse_distribution(key, entry, "uncertain")
+    for text in uncertain_args or ():  # --uncertain on the command line wins over the files
+        key, dist = parse_uncertain(text)
+        uncertain[key] = dist
     set_keys = {k for k, _ in set_pairs}
     for key in list(axes) + list(uncertain):
         if key in set_keys:
@@ -213,8 +233,8 @@ def build_study(raw_design: dict, sets, vary=(), study_file: str | Path | None =
             if f"soil.{k}" in axes or f"soil.{k}" in uncertain or f"soil.{k}" in set_keys:
                 raise DesignError(f"soil.{k}", "is implied by soil.name (data/soils.csv); vary one or the other")
     if need_uncertain and not uncertain:
-        raise DesignError("uncertain", "--monte-carlo needs uncertain inputs: an [uncertain] table in the study file "
-                                       "(--study FILE) or [uncertainty] in the design file")
+        raise DesignError("uncertain", "--monte-carlo needs uncertain inputs: --uncertain KEY=DIST:..., an [uncertain] "
+                                       "table in the study file (--study FILE) or [uncertainty] in the design file")
     return Study(axes=tuple((k, tuple(v)) for k, v in axes.items()), uncertain=tuple(uncertain.values()),
                  sets=tuple(set_pairs))
 

@@ -392,3 +392,14 @@ def test_new_commands_have_help_with_an_example(command):
     assert "--quiet" in r.stdout
     if command != "compare":  # compare takes its two designs as arguments
         assert "--design" in r.stdout and "--set" in r.stdout
+
+
+def test_uncertain_on_the_command_line_equals_the_study_file(tmp_path):
+    study = tmp_path / "s.toml"
+    study.write_text('[uncertain]\n"soil.critical_force_kn" = { dist = "triangular", low = 3.5, mode = 4.5, high = 6 }\n')
+    a = run_cli("explore", "--study", str(study), "--monte-carlo", "3", "--seed", "2", "-j", "1")
+    b = run_cli("explore", "--uncertain", "soil.critical_force_kn=triangular:3.5:4.5:6", "--monte-carlo", "3", "--seed", "2",
+                "-j", "1")
+    assert a.exit_code == b.exit_code == 0 and a.stdout == b.stdout
+    bad = run_cli("explore", "--uncertain", "soil.critical_force_kn=normal:4.5", "--monte-carlo", "3")
+    assert bad.exit_code == 2 and "normal:MEAN:SD" in bad.stderr
