@@ -757,7 +757,7 @@ def test_geometry_from_does_not_skip_a_geometry_error():
     base = load_design()
     raw = dm.read_toml(REFERENCE_DESIGN, "design file", "")[0]
     with pytest.raises(DesignError) as fresh:
-        load_design(overrides=["linkage.coupler_mm=5"])
+        load_design(overrides=["joints.boom.nominal_deg=80"])
     with pytest.raises(DesignError) as e:
-        va.design_from_mapping(dm.apply_overrides(raw, ["linkage.coupler_mm=5"]), "", geometry_from=base)
+        va.design_from_mapping(dm.apply_overrides(raw, ["joints.boom.nominal_deg=80"]), "", geometry_from=base)
     assert (e.value.key, str(e.value)) == (fresh.value.key, str(fresh.value))
