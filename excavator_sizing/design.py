@@ -13,6 +13,7 @@ names the dotted key and says what would fix it.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import hashlib
 import math
@@ -277,6 +278,8 @@ class Design:
     machine: Machine | None = None
     relief: Relief | None = None
     pins: Pins | None = None
+    #: dotted keys the file lets go beyond their plausible range (design.allow_out_of_range)
+    allow_out_of_range: tuple[str, ...] = ()
 
 
 # ----------------------------------------------------------------------------- schema
@@ -284,11 +287,29 @@ class Design:
 REQUIRED = object()
 
 
+#: Work bound of duty.samples, from the measured cost of ``excavator-size size`` (benchmarks/bench_samples.py,
+#: 2-core shared machine): about 9.5 kB of peak memory and 0.13 ms per sample over the sized cases (8 free-space
+#: and the digging cases, ~40 columns of float64 each, plus the bore search). 100 000 samples: ~1 GB, ~15 s.
+SAMPLE_BYTES = 9.5e3
+SAMPLE_SECONDS = 1.3e-4
+MAX_SAMPLES = 100_000
+#: above this many samples a command says what the run will cost before it starts
+ANNOUNCE_SAMPLES = 20_000
+
+
 @dataclass(frozen=True)
 class F:
-    """One key of the schema: kind, factor to SI, bounds, default."""
+    """One key of the schema: kind, factor to SI, validity bounds, plausible range, default.
 
-    kind: str = "float"  # float | int | str | pin | point | strlist
+    ``gt``/``ge``/``lt``/``le`` are hard validity bounds in the file's unit (outside them the key has
+    no meaning). ``range`` is the plausible span ``(low, high)`` in the file's unit for a
+    backhoe-class machine (mini to mid-size backhoes and excavators), with ``why`` its reason; it is
+    checked after conversion to SI. ``overridable``: a real machine could go beyond the range, so
+    the key may be listed in ``design.allow_out_of_range``. ``slips``: likely unit slips as
+    ``(factor, what)`` pairs: when ``value * factor`` lies in the range, the message suggests it.
+    """
+
+    kind: str = "float"  # float | int | str | name | pin | point | strlist | cases | keylist
     scale: float = 1.0
     gt: float | None = None
     ge: float | None = None
@@ -297,112 +318,184 @@ class F:
     default: Any = REQUIRED
     choices: tuple[str, ...] = ()
     hint: str = ""
+    range: tuple[float, float] | None = None
+    why: str = ""
+    unit: str = ""
+    overridable: bool = False
+    slips: tuple[tuple[float, str], ...] = ()
+
+
+def _spec(base: F, lo: float, hi: float, why: str, overridable: bool = False, **kw) -> F:
+    """``base`` with the plausible range ``[lo, hi]`` (file unit) and its reason."""
+    return dataclasses.replace(base, range=(lo, hi), why=why, overridable=overridable, **kw)
 
 
 MM = 1e-3
 DEG = math.pi / 180.0
-POS_MM = F(scale=MM, gt=0.0, hint="a positive length in millimetres")
-NONNEG_MM = F(scale=MM, ge=0.0, hint="a length in millimetres, 0 or more")
-ANGLE = F(scale=DEG, ge=-360.0, le=360.0, hint="an angle in degrees")
+M_AS_MM = ((1e3, "the value looks like metres"),)
+POS_MM = F(scale=MM, gt=0.0, hint="a positive length in millimetres", unit="mm", slips=M_AS_MM)
+NONNEG_MM = F(scale=MM, ge=0.0, hint="a length in millimetres, 0 or more", unit="mm", slips=M_AS_MM)
+ANGLE = F(scale=DEG, ge=-360.0, le=360.0, hint="an angle in degrees", unit="deg")
+MPA_SLIPS = ((0.1, "the value looks like bar"), (1e-6, "the value looks like pascals"))
+LMIN_SLIPS = ((6e4, "the value looks like m3/s"),)
 
 LINK = {
-    "length_mm": POS_MM,
-    "com_from_distal_pin_mm": NONNEG_MM,
-    "com_angle_deg": ANGLE,
-    "mass_kg": F(gt=0.0, hint="a positive mass in kg"),
-    "inertia_kg_m2": F(gt=0.0, hint="a positive centroidal inertia in kg m2"),
+    "length_mm": _spec(POS_MM, 100.0, 10000.0, "a 0.1 m micro-excavator bucket to a 10 m mid-size boom", True),
+    "com_from_distal_pin_mm": _spec(NONNEG_MM, 0.0, 10000.0, "within the longest link", True),
+    "com_angle_deg": _spec(ANGLE, -180.0, 180.0, "an angle about the pin: one turn"),
+    "mass_kg": F(gt=0.0, hint="a positive mass in kg", unit="kg", range=(1.0, 20000.0),
+                 why="a 1 kg micro bucket to a 20 t mid-size boom", overridable=True,
+                 slips=((1e3, "the value looks like tonnes"),)),
+    "inertia_kg_m2": F(gt=0.0, hint="a positive centroidal inertia in kg m2", unit="kg m2", range=(1e-3, 2e5),
+                       why="m L^2 / 12 of the lightest and heaviest links above", overridable=True),
 }
+DEAD_VOLUME_WHY = ("a port drilling alone to 50 L of hose and pipe (below 1 cm3 the chamber is so stiff that the "
+                   "coupled simulation cannot step)")
 CYLINDER = {
-    "bore_mm": POS_MM,
-    "rod_mm": POS_MM,
-    "barrel_length_mm": POS_MM,
-    "rod_length_mm": POS_MM,
-    "stroke_mm": POS_MM,
-    "piston_length_mm": POS_MM,
-    "end_cap_head_mm": NONNEG_MM,
-    "end_cap_rod_mm": NONNEG_MM,
-    "bracket_head_mm": NONNEG_MM,
-    "bracket_rod_mm": NONNEG_MM,
-    "piston_rod_mass_kg": F(gt=0.0, hint="a positive mass in kg"),
-    "radial_clearance_um": F(scale=1e-6, gt=0.0, le=1000.0, hint="a clearance in micrometres"),
-    "head_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3 (a real chamber is never empty)"),
-    "rod_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3"),
-    "counterbalance_setting_mpa": F(scale=1e6, ge=0.0, le=100.0, default=0.0,
+    "bore_mm": _spec(POS_MM, 10.0, 400.0, "the smallest to the largest bore of mini to mid-size excavator cylinders", True),
+    "rod_mm": _spec(POS_MM, 5.0, 300.0, "rods of the bores above", True),
+    "barrel_length_mm": _spec(POS_MM, 20.0, 6000.0, "barrels of the cylinders above", True),
+    "rod_length_mm": _spec(POS_MM, 20.0, 6000.0, "rods of the cylinders above", True),
+    "stroke_mm": _spec(POS_MM, 10.0, 6000.0, "strokes of the cylinders above", True),
+    "piston_length_mm": _spec(POS_MM, 5.0, 500.0, "pistons of the bores above", True),
+    "end_cap_head_mm": _spec(NONNEG_MM, 0.0, 1000.0, "end caps of the cylinders above", True),
+    "end_cap_rod_mm": _spec(NONNEG_MM, 0.0, 1000.0, "end caps of the cylinders above", True),
+    "bracket_head_mm": _spec(NONNEG_MM, 0.0, 1000.0, "clevis and eye brackets of the cylinders above", True),
+    "bracket_rod_mm": _spec(NONNEG_MM, 0.0, 1000.0, "clevis and eye brackets of the cylinders above", True),
+    "piston_rod_mass_kg": F(gt=0.0, hint="a positive mass in kg", unit="kg", range=(0.05, 5000.0),
+                            why="steel piston and rod of the smallest and largest cylinders above", overridable=True),
+    "radial_clearance_um": F(scale=1e-6, gt=0.0, le=1000.0, hint="a clearance in micrometres", unit="um",
+                             range=(0.5, 500.0), why="a lapped fit to a worn, leaking piston",
+                             slips=((1e3, "the value looks like millimetres"), (1e6, "the value looks like metres"))),
+    "head_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3 (a real chamber is never empty)",
+                              unit="cm3", range=(1.0, 50000.0), why=DEAD_VOLUME_WHY, overridable=True,
+                              slips=((1e6, "the value looks like m3"),)),
+    "rod_dead_volume_cm3": F(scale=1e-6, gt=0.0, hint="a positive volume in cm3", unit="cm3", range=(1.0, 50000.0),
+                             why=DEAD_VOLUME_WHY, overridable=True, slips=((1e6, "the value looks like m3"),)),
+    "counterbalance_setting_mpa": F(scale=1e6, ge=0.0, le=100.0, default=0.0, unit="MPa", range=(0.0, 50.0),
+                                    why="0 (no valve) to above the highest load pressure of mobile hydraulics",
+                                    overridable=True, slips=MPA_SLIPS,
                                     hint="a pressure in MPa (0: no counterbalance valve on this cylinder)"),
     "barrel_pin": F(kind="pin"),
     "rod_pin": F(kind="pin"),
-    "count": F(kind="int", ge=1, le=4, default=1, hint="a whole number of cylinders in parallel, 1 to 4"),
+    "count": F(kind="int", ge=1, le=4, default=1, hint="a whole number of cylinders in parallel, 1 to 4", unit="",
+               range=(1, 4), why="one cylinder per function, or a pair (booms of larger machines)"),
 }
 JOINT_RANGE = {
-    "nominal_deg": F(scale=DEG, ge=-360.0, le=360.0,
+    "nominal_deg": F(scale=DEG, ge=-360.0, le=360.0, unit="deg", range=(-360.0, 360.0), why="one turn either way",
                      hint="an angle in degrees of a pose inside the joint's working range (it selects the assembly branch)"),
-    "min_deg": F(scale=DEG, ge=-360.0, le=360.0, default=None, hint="an angle in degrees"),
-    "max_deg": F(scale=DEG, ge=-360.0, le=360.0, default=None, hint="an angle in degrees"),
+    "min_deg": F(scale=DEG, ge=-360.0, le=360.0, default=None, hint="an angle in degrees", unit="deg",
+                 range=(-360.0, 360.0), why="one turn either way"),
+    "max_deg": F(scale=DEG, ge=-360.0, le=360.0, default=None, hint="an angle in degrees", unit="deg",
+                 range=(-360.0, 360.0), why="one turn either way"),
 }
+#: pin and linkage-point coordinates [mm]: within the reach of a mid-size machine
+COORD = F(scale=MM, hint="a coordinate in millimetres", unit="mm", range=(-10000.0, 10000.0),
+          why="within 10 m of the body's origin (the longest link)", overridable=True)
 SCHEMA: dict[str, Any] = {
     "design": {
         "name": F(kind="name", hint="a short name used for the report folder"),
         "title": F(kind="str", default=""),
         "assumptions": F(kind="strlist", default=()),
         "thesis_reference": F(kind="bool", default=False),
+        "allow_out_of_range": F(kind="keylist", default=()),
     },
-    "environment": {"gravity_m_s2": F(gt=0.0, default=9.81, hint="gravity in m/s2, e.g. 9.81")},
+    "environment": {"gravity_m_s2": F(gt=0.0, default=9.81, hint="gravity in m/s2, e.g. 9.81", unit="m/s2",
+                                      range=(9.76, 9.84), why="the Earth's surface, pole to equator and altitude")},
     "links": {j: LINK for j in JOINTS},
     "joints": {
-        "min_transmission_angle_deg": F(scale=DEG, gt=0.0, lt=90.0, default=40.0,
+        "min_transmission_angle_deg": F(scale=DEG, gt=0.0, lt=90.0, default=40.0, unit="deg", range=(5.0, 85.0),
+                                        why="below 5 deg the force grows without bound; 90 deg leaves no range",
                                         hint="an angle between 0 and 90 degrees"),
         **{j: JOINT_RANGE for j in JOINTS},
     },
     "linkage": ("optional", {
         "arm_pin": F(kind="point"),
         "bucket_pin": F(kind="point"),
-        "side_link_mm": POS_MM,
-        "coupler_mm": POS_MM,
+        "side_link_mm": _spec(POS_MM, 10.0, 3000.0, "four-bar links of micro to mid-size buckets", True),
+        "coupler_mm": _spec(POS_MM, 10.0, 3000.0, "four-bar links of micro to mid-size buckets", True),
     }),
     "cylinders": {j: CYLINDER for j in JOINTS},
     "pump": {
-        "supply_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, hint="a pressure in MPa, e.g. 14.5"),
-        "max_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, hint="a pressure in MPa"),
-        "max_flow_l_min": F(scale=1e-3 / 60.0, gt=0.0, hint="a flow in L/min"),
-        "max_speed_rpm": F(gt=0.0, hint="a speed in rpm"),
-        "efficiency": F(gt=0.0, le=1.0, default=0.85, hint="a fraction in (0, 1]"),
+        "supply_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, hint="a pressure in MPa, e.g. 14.5", unit="MPa",
+                                 range=(1.0, 45.0), why="mobile hydraulics run from a few MPa to 35-42 MPa",
+                                 overridable=True, slips=MPA_SLIPS),
+        "max_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, hint="a pressure in MPa", unit="MPa", range=(1.0, 50.0),
+                              why="pump ratings of mobile hydraulics", overridable=True, slips=MPA_SLIPS),
+        "max_flow_l_min": F(scale=1e-3 / 60.0, gt=0.0, hint="a flow in L/min", unit="L/min", range=(1.0, 1500.0),
+                            why="a micro-excavator's gear pump to the twin pumps of a mid-size machine",
+                            overridable=True, slips=LMIN_SLIPS),
+        "max_speed_rpm": F(gt=0.0, hint="a speed in rpm", unit="rpm", range=(300.0, 6000.0),
+                           why="engine-driven pumps, idle to the fastest gear pumps", overridable=True),
+        "efficiency": F(gt=0.0, le=1.0, default=0.85, hint="a fraction in (0, 1]", unit="-", range=(0.3, 1.0),
+                        why="a worn gear pump to an ideal one", slips=((0.01, "the value looks like a percentage"),)),
     },
     "valves": {
-        "discharge_coefficient": F(gt=0.0, le=1.0, hint="a discharge coefficient with 0 < C_d <= 1, e.g. 0.61"),
-        "port_diameter_mm": POS_MM,
-        "max_flow_l_min": F(scale=1e-3 / 60.0, gt=0.0, hint="a flow in L/min"),
-        "max_pressure_mpa": F(scale=1e6, gt=0.0, hint="a pressure in MPa"),
-        "dead_band_mm": F(scale=MM, ge=0.0, default=0.0, hint="a length in mm, 0 or more"),
+        "discharge_coefficient": F(gt=0.0, le=1.0, hint="a discharge coefficient with 0 < C_d <= 1, e.g. 0.61",
+                                   unit="-", range=(0.4, 1.0), why="sharp-edged to well-rounded orifices"),
+        "port_diameter_mm": _spec(POS_MM, 0.5, 100.0, "pilot orifices to the main spools of a mid-size machine", True),
+        "max_flow_l_min": F(scale=1e-3 / 60.0, gt=0.0, hint="a flow in L/min", unit="L/min", range=(1.0, 1500.0),
+                            why="as the pump flow", overridable=True, slips=LMIN_SLIPS),
+        "max_pressure_mpa": F(scale=1e6, gt=0.0, hint="a pressure in MPa", unit="MPa", range=(1.0, 70.0),
+                              why="ratings of mobile directional valves", overridable=True, slips=MPA_SLIPS),
+        "dead_band_mm": _spec(dataclasses.replace(NONNEG_MM, default=0.0, hint="a length in mm, 0 or more"),
+                              0.0, 20.0, "spool overlap of mobile valves"),
     },
     "fluid": {
-        "bulk_modulus_mpa": F(scale=1e6, gt=0.0, hint="a bulk modulus in MPa, e.g. 1600"),
-        "density_kg_m3": F(gt=0.0, hint="a density in kg/m3, e.g. 850"),
-        "dynamic_viscosity_pa_s": F(gt=0.0, lt=10.0, hint="a dynamic viscosity in Pa s"),
-        "vapour_pressure_kpa": F(scale=1e3, ge=-101.325, le=0.0, default=-100.0,
+        "bulk_modulus_mpa": F(scale=1e6, gt=0.0, hint="a bulk modulus in MPa, e.g. 1600", unit="MPa", range=(100.0, 4000.0),
+                              why="aerated mineral oil to water-glycol fluids",
+                              slips=((1e3, "the value looks like GPa"), (1e-6, "the value looks like pascals"))),
+        "density_kg_m3": F(gt=0.0, hint="a density in kg/m3, e.g. 850", unit="kg/m3", range=(600.0, 1400.0),
+                           why="light mineral oils to phosphate esters", slips=((1e3, "the value looks like g/cm3"),)),
+        "dynamic_viscosity_pa_s": F(gt=0.0, lt=10.0, hint="a dynamic viscosity in Pa s", unit="Pa s", range=(1e-4, 2.0),
+                                    why="hot thin oil to cold-start oil", slips=((1e-3, "the value looks like mPa s (cP)"),)),
+        "vapour_pressure_kpa": F(scale=1e3, ge=-101.325, le=0.0, default=-100.0, unit="kPa", range=(-101.325, 0.0),
+                                 why="gauge: absolute vacuum to atmospheric",
                                  hint="a gauge pressure in kPa between -101.325 and 0"),
     },
-    "engine": {"rated_power_hp": F(scale=HP_W, gt=0.0, hint="a power in hp, e.g. 6.5")},
+    "engine": {"rated_power_hp": F(scale=HP_W, gt=0.0, hint="a power in hp, e.g. 6.5", unit="hp", range=(0.5, 500.0),
+                                   why="a walk-behind power pack to a mid-size excavator's engine", overridable=True,
+                                   slips=((1e-3 / HP_W, "the value looks like watts"),))},
     "soil": {
         "model": F(kind="str", choices=("critical-force", "wedge"), default="critical-force"),
-        "critical_force_kn": F(scale=1e3, ge=0.0, default=0.0, hint="a force in kN, 0 or more"),
-        "soil_tool_friction_deg": F(scale=DEG, ge=0.0, lt=90.0, hint="an angle in [0, 90) degrees"),
-        "rake_angle_deg": F(scale=DEG, ge=0.0, lt=180.0, hint="an angle in [0, 180) degrees"),
-        "internal_friction_deg": F(scale=DEG, ge=0.0, lt=90.0, hint="an angle in [0, 90) degrees"),
-        "cutting_angle_deg": F(scale=DEG, gt=-90.0, lt=90.0, default=None, hint="an angle in (-90, 90) degrees"),
-        "cohesion_kpa": F(scale=1e3, ge=0.0, hint="a cohesion in kPa, 0 or more"),
-        "bulk_density_kg_m3": F(gt=0.0, hint="a density in kg/m3"),
-        "bucket_width_mm": POS_MM,
-        "cut_depth_mm": POS_MM,
-        "swept_volume_m3": F(ge=0.0, default=0.0, hint="a volume in m3, 0 or more"),
-        "edge_angle_deg": F(scale=DEG, ge=-180.0, le=180.0, default=0.0, hint="an angle in degrees"),
+        "critical_force_kn": F(scale=1e3, ge=0.0, default=0.0, hint="a force in kN, 0 or more", unit="kN",
+                               range=(0.0, 500.0), why="breakout forces of micro to mid-size buckets", overridable=True,
+                               slips=((1e-3, "the value looks like newtons"),)),
+        "soil_tool_friction_deg": F(scale=DEG, ge=0.0, lt=90.0, hint="an angle in [0, 90) degrees", unit="deg",
+                                    range=(0.0, 50.0), why="steel on soil: smooth clay to rough gravel"),
+        "rake_angle_deg": F(scale=DEG, ge=0.0, lt=180.0, hint="an angle in [0, 180) degrees", unit="deg",
+                            range=(0.0, 179.0), why="below the pole of Eqs 3.35-3.37"),
+        "internal_friction_deg": F(scale=DEG, ge=0.0, lt=90.0, hint="an angle in [0, 90) degrees", unit="deg",
+                                   range=(0.0, 60.0), why="soft clay to dense angular gravel"),
+        "cutting_angle_deg": F(scale=DEG, gt=-90.0, lt=90.0, default=None, hint="an angle in (-90, 90) degrees",
+                               unit="deg", range=(-89.0, 89.0), why="inside the validity bounds"),
+        "cohesion_kpa": F(scale=1e3, ge=0.0, hint="a cohesion in kPa, 0 or more", unit="kPa", range=(0.0, 1000.0),
+                          why="dry sand to hard clay", slips=((1e-3, "the value looks like pascals"),)),
+        "bulk_density_kg_m3": F(gt=0.0, hint="a density in kg/m3", unit="kg/m3", range=(300.0, 3000.0),
+                                why="peat to broken rock", slips=((1e3, "the value looks like t/m3"),)),
+        "bucket_width_mm": _spec(POS_MM, 100.0, 3000.0, "micro-excavator to wide ditching buckets", True),
+        "cut_depth_mm": _spec(POS_MM, 1.0, 3000.0, "a skim to a bucket-deep cut", True),
+        "swept_volume_m3": F(ge=0.0, default=0.0, hint="a volume in m3, 0 or more", unit="m3", range=(0.0, 10.0),
+                             why="up to several heaped buckets of a mid-size machine", overridable=True,
+                             slips=((1e-3, "the value looks like litres"),)),
+        "edge_angle_deg": F(scale=DEG, ge=-180.0, le=180.0, default=0.0, hint="an angle in degrees", unit="deg",
+                            range=(-180.0, 180.0), why="one turn"),
         "direction": F(kind="str", choices=("against-travel", "bucket-fixed"), default="against-travel"),
-        "engagement_speed_mm_s": F(scale=MM, gt=0.0, le=1000.0, default=5.0,
+        "engagement_speed_mm_s": F(scale=MM, gt=0.0, le=1000.0, default=5.0, unit="mm/s", range=(0.1, 500.0),
+                                   why="a creeping tip to a fast cut",
                                    hint="a tip speed in mm/s above which the full digging force acts, e.g. 5"),
     },
     "duty": {
-        "cycle_time_s": F(ge=0.01, le=3600.0, hint="a time in seconds from 0.01 to 3600, e.g. 10"),
-        "initial_cycle_time_s": F(ge=0.01, le=3600.0, default=None, hint="a time in seconds from 0.01 to 3600"),
-        "samples": F(kind="int", ge=11, le=1_000_000, default=1001, hint="a whole number from 11 to 1000000"),
+        "cycle_time_s": F(ge=0.01, le=3600.0, hint="a time in seconds from 1 to 600, e.g. 10", unit="s",
+                          range=(1.0, 600.0), why="a fast 1 s swing to a 10 min careful cycle", overridable=True),
+        "initial_cycle_time_s": F(ge=0.01, le=3600.0, default=None, hint="a time in seconds from 1 to 600", unit="s",
+                                  range=(1.0, 600.0), why="as duty.cycle_time_s", overridable=True),
+        "samples": F(kind="int", ge=11, le=MAX_SAMPLES, default=1001, unit="samples", range=(11, MAX_SAMPLES),
+                     why=f"memory and time: about {SAMPLE_BYTES / 1e3:.0f} kB and {SAMPLE_SECONDS * 1e6:.0f} us per sample "
+                         f"over the sized cases, so {MAX_SAMPLES} samples hold about "
+                         f"{MAX_SAMPLES * SAMPLE_BYTES / 1e9:.1f} GB",
+                     hint=f"a whole number from 11 to {MAX_SAMPLES} (the bound holds about "
+                          f"{MAX_SAMPLES * SAMPLE_BYTES / 1e9:.0f} GB while sizing)"),
         "profile": F(kind="str", choices=("quintic", "cubic", "trapezoidal"), default="quintic"),
         "digging_cases": F(kind="cases", default=("EEE",)),
     },
@@ -410,35 +503,57 @@ SCHEMA: dict[str, Any] = {
         "bore_catalogue": F(kind="str", choices=("imperial", "iso3320"), default="imperial"),
         "port_catalogue": F(kind="str", choices=("imperial", "metric"), default="imperial"),
         "pressure_area_rule": F(kind="str", choices=("working", "full"), default="working"),
-        "valve_flow_margin": F(ge=0.0, lt=1.0, default=0.10, hint="a fraction in [0, 1)"),
-        "buckling_safety_factor": F(ge=1.0, default=3.5, hint="a factor of 1 or more"),
-        "rod_elastic_modulus_gpa": F(scale=1e9, gt=0.0, default=210.0, hint="a modulus in GPa"),
+        "valve_flow_margin": F(ge=0.0, lt=1.0, default=0.10, hint="a fraction in [0, 1)", unit="-", range=(0.0, 0.9),
+                               why="above 0.9 the valve must be ten times its demand",
+                               slips=((0.01, "the value looks like a percentage"),)),
+        "buckling_safety_factor": F(ge=1.0, default=3.5, hint="a factor of 1 or more", unit="-", range=(1.0, 20.0),
+                                    why="usual design factors are 2 to 5", overridable=True),
+        "rod_elastic_modulus_gpa": F(scale=1e9, gt=0.0, default=210.0, hint="a modulus in GPa", unit="GPa",
+                                     range=(40.0, 250.0), why="magnesium and aluminium alloys to steels",
+                                     slips=((1e-3, "the value looks like MPa"), (1e-9, "the value looks like pascals"))),
         "power_basis": F(kind="str", choices=("hydraulic", "mechanical"), default="hydraulic"),
         "mechanical_power_convention": F(kind="str", choices=("positive", "absolute"), default="positive"),
         "port_model": F(kind="str", choices=("two-edge", "single-orifice"), default="two-edge"),
-        "holding_speed_mm_s": F(scale=MM, gt=0.0, le=100.0, default=0.01,
+        "holding_speed_mm_s": F(scale=MM, gt=0.0, le=100.0, default=0.01, unit="mm/s", range=(1e-4, 10.0),
+                                why="a piston creeping on leakage to a slow working speed",
                                 hint="a piston speed in mm/s below which a cylinder counts as holding, e.g. 0.01"),
-        "counterbalance_ratio": F(ge=1.0, le=3.0, default=1.3,
+        "counterbalance_ratio": F(ge=1.0, le=3.0, default=1.3, unit="-", range=(1.0, 3.0),
+                                  why="valve makers' 1.1 to 2, with margin",
                                   hint="counterbalance setting over the peak load-induced pressure, e.g. 1.3"),
     },
     # ---- spec-sheet keys (issue 9, excavator-size specs)
     "machine": ("optional", {
-        "boom_foot_height_mm": F(scale=MM, gt=0.0, le=10000.0, hint="the boom foot pin's height above ground in mm, e.g. 1100"),
-        "mass_kg": F(gt=0.0, le=100000.0, default=None, hint="the carrier's mass in kg without boom, arm and bucket"),
-        "cog_x_mm": F(scale=MM, ge=-20000.0, le=20000.0, default=None,
+        "boom_foot_height_mm": F(scale=MM, gt=0.0, le=10000.0, unit="mm", range=(100.0, 5000.0), overridable=True,
+                                 why="a low tractor backhoe to a mid-size excavator's upper structure", slips=M_AS_MM,
+                                 hint="the boom foot pin's height above ground in mm, e.g. 1100"),
+        "mass_kg": F(gt=0.0, le=100000.0, default=None, unit="kg", range=(50.0, 50000.0), overridable=True,
+                     why="a micro-excavator's carrier to a mid-size excavator's",
+                     slips=((1e3, "the value looks like tonnes"),),
+                     hint="the carrier's mass in kg without boom, arm and bucket"),
+        "cog_x_mm": F(scale=MM, ge=-20000.0, le=20000.0, default=None, unit="mm", range=(-10000.0, 10000.0),
+                      why="within the footprint of a mid-size carrier", overridable=True, slips=M_AS_MM,
                       hint="the carrier's centre of gravity in mm, horizontal from the boom foot pin (base x)"),
-        "tipping_line_x_mm": F(scale=MM, ge=-20000.0, le=20000.0, default=None,
+        "tipping_line_x_mm": F(scale=MM, ge=-20000.0, le=20000.0, default=None, unit="mm", range=(-10000.0, 10000.0),
+                               why="within the footprint of a mid-size carrier", overridable=True, slips=M_AS_MM,
                                hint="the tipping line in mm, horizontal from the boom foot pin (base x)"),
     }),
     "relief": ("optional", {
-        "working_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, default=None, hint="a pressure in MPa, e.g. 14.5"),
-        "holding_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, default=None, hint="a pressure in MPa, e.g. 17"),
+        "working_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, default=None, hint="a pressure in MPa, e.g. 14.5",
+                                  unit="MPa", range=(1.0, 45.0), why="as pump.supply_pressure_mpa", overridable=True,
+                                  slips=MPA_SLIPS),
+        "holding_pressure_mpa": F(scale=1e6, gt=0.0, le=100.0, default=None, hint="a pressure in MPa, e.g. 17",
+                                  unit="MPa", range=(1.0, 70.0), why="as valves.max_pressure_mpa", overridable=True,
+                                  slips=MPA_SLIPS),
     }),
     "pins": ("optional", {
-        "allowable_shear_stress_mpa": F(scale=1e6, gt=0.0, le=2000.0, hint="a stress in MPa, e.g. 100"),
-        "shear_planes": F(kind="int", ge=1, le=2, default=2, hint="1 (single shear) or 2 (double shear, a clevis)"),
+        "allowable_shear_stress_mpa": F(scale=1e6, gt=0.0, le=2000.0, hint="a stress in MPa, e.g. 100", unit="MPa",
+                                        range=(10.0, 1000.0), why="mild steel with a large factor to hardened pin steel",
+                                        slips=((1e-6, "the value looks like pascals"),)),
+        "shear_planes": F(kind="int", ge=1, le=2, default=2, hint="1 (single shear) or 2 (double shear, a clevis)",
+                          unit="", range=(1, 2), why="single or double shear"),
     }),
 }
+
 BODIES = ("base", "boom", "arm", "bucket", "linkage")
 NAME_RE = re.compile(r"[A-Za-z0-9._-]{1,100}")
 CYLINDER_BODIES = {"boom": ("base", "boom"), "arm": ("boom", "arm"), "bucket": ("arm", "bucket")}
@@ -452,20 +567,77 @@ def _suggest(key: str, options) -> str:
     return f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(sorted(options))}"
 
 
-def _number(value: Any, key: str, spec: F) -> float:
+def show(value: Any) -> str:
+    """A short, safe text of a file value for a one-line message (huge integers, long texts abbreviated)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        if abs(value) >= 10 ** 18:
+            return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        text = repr(value)
+        return text if len(text) <= 60 else text[:56] + "...'"
+    if isinstance(value, list):
+        return f"a list of {len(value)} items"
+    if isinstance(value, dict):
+        return "a table"
+    return type(value).__name__
+
+
+def _slip(v: float, spec: F) -> str:
+    """'; did you mean ...?' when a likely unit slip of ``v`` lands inside the plausible range, else ''."""
+    if spec.range is None:
+        return ""
+    lo, hi = spec.range
+    unit = f" {spec.unit}" if spec.unit and spec.unit != "-" else ""
+    for factor, what in spec.slips:
+        guess = v * factor
+        if lo <= guess <= hi and guess != v:
+            return f"; did you mean {guess:.6g}{unit}? ({what})"
+    return ""
+
+
+def number(value: Any, key: str, spec: F, allowed=frozenset()) -> float:
+    """Check one numeric file value against its spec and return it in SI units.
+
+    Validity bounds (``gt``/``ge``/``lt``/``le``) are checked in the file's unit and again after
+    conversion to SI (a subnormal that rounds to 0, a huge value that overflows to inf); then the
+    plausible ``range`` unless ``key`` is in ``allowed`` (``design.allow_out_of_range``).
+    """
+    hint = spec.hint or "a number"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DesignError(key, f"expected a number, got {type(value).__name__} {value!r}; give {spec.hint or 'a number'}")
-    v = float(value)
+        raise DesignError(key, f"expected a number, got {type(value).__name__} {show(value)}; give {hint}")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise DesignError(key, f"got {show(value)}, beyond the range of a floating-point number; give {hint}") from None
     if not math.isfinite(v):
-        raise DesignError(key, f"must be finite, got {value!r}; give {spec.hint or 'a finite number'}")
+        raise DesignError(key, f"must be finite, got {show(value)}; give {hint}")
+    unit = f" {spec.unit}" if spec.unit and spec.unit != "-" else ""
     for bound, ok, word in ((spec.gt, lambda b: v > b, ">"), (spec.ge, lambda b: v >= b, ">="),
                             (spec.lt, lambda b: v < b, "<"), (spec.le, lambda b: v <= b, "<=")):
         if bound is not None and not ok(bound):
-            raise DesignError(key, f"must be {word} {bound:g}, got {value!r}; give {spec.hint or 'a value in range'}")
-    return v * spec.scale
+            raise DesignError(key, f"must be {word} {bound:g}, got {show(value)}; give {hint}{_slip(v, spec)}")
+    si = v * spec.scale
+    if not math.isfinite(si) or (spec.gt is not None and not si > spec.gt * spec.scale):
+        raise DesignError(key, f"{show(value)}{unit} is not representable in SI units (it {'overflows' if abs(v) > 1 else 'rounds to 0'}); "
+                               f"give {hint}")
+    if spec.range is not None and key not in allowed:
+        lo, hi = spec.range
+        if not lo * spec.scale <= si <= hi * spec.scale:
+            message = (f"{show(value)}{unit} is outside the plausible range {lo:g} to {hi:g}{unit} for a backhoe-class "
+                       f"machine ({spec.why})")
+            message += _slip(v, spec)
+            if spec.overridable:
+                message += f"; if the machine really is beyond it, list \"{key}\" in design.allow_out_of_range"
+            raise DesignError(key, message)
+    return si
 
 
-def _point(value: Any, key: str) -> tuple[float, float]:
+def _point(value: Any, key: str, allowed=frozenset()) -> tuple[float, float]:
     if not isinstance(value, dict):
         raise DesignError(key, "expected a table { x_mm = ..., y_mm = ... }")
     _reject_unknown(value, ("x_mm", "y_mm"), key)
@@ -473,23 +645,77 @@ def _point(value: Any, key: str) -> tuple[float, float]:
     for c in ("x_mm", "y_mm"):
         if c not in value:
             raise DesignError(f"{key}.{c}", "missing; give the coordinate in millimetres")
-        out.append(_number(value[c], f"{key}.{c}", F(scale=MM, hint="a coordinate in millimetres")))
+        out.append(number(value[c], f"{key}.{c}", COORD, allowed))
     return out[0], out[1]
 
 
-def _pin(value: Any, key: str) -> Pin:
+def _pin(value: Any, key: str, allowed=frozenset()) -> Pin:
     if not isinstance(value, dict):
         raise DesignError(key, "expected a table { body = \"boom\", x_mm = ..., y_mm = ... }")
     _reject_unknown(value, ("body", "x_mm", "y_mm"), key)
     body = value.get("body")
-    if body not in BODIES:
-        raise DesignError(f"{key}.body", f"must be one of {', '.join(BODIES)}, got {body!r}")
+    if not isinstance(body, str) or body not in BODIES:
+        raise DesignError(f"{key}.body", f"must be one of {', '.join(BODIES)}, got {show(body)}")
     if body == "linkage":
         if "x_mm" in value or "y_mm" in value:
             raise DesignError(key, "a linkage pin is the joint K of the four-bar and takes no coordinates; remove x_mm and y_mm")
         return Pin(body="linkage")
-    x, y = _point({k: v for k, v in value.items() if k != "body"}, key)
+    x, y = _point({k: v for k, v in value.items() if k != "body"}, key, allowed)
     return Pin(body=body, x_m=x, y_m=y)
+
+
+def spec_of(dotted: str) -> F | None:
+    """The :class:`F` spec of a dotted numeric key (pin and point coordinates included), or None."""
+    node: Any = SCHEMA
+    parts = dotted.split(".")
+    for i, p in enumerate(parts):
+        if isinstance(node, tuple):
+            node = node[1]
+        if isinstance(node, F):
+            rest = parts[i:]
+            if node.kind in ("pin", "point") and len(rest) == 1 and rest[0] in ("x_mm", "y_mm"):
+                return COORD
+            return None
+        if not isinstance(node, dict) or p not in node:
+            return None
+        node = node[p]
+    if isinstance(node, tuple):
+        node = node[1]
+    return node if isinstance(node, F) else None
+
+
+def _allowed_out_of_range(raw: Any) -> frozenset:
+    """Parse ``design.allow_out_of_range``: dotted keys whose plausible range a real machine may exceed."""
+    key = "design.allow_out_of_range"
+    table = raw.get("design") if isinstance(raw, dict) else None
+    value = table.get("allow_out_of_range", []) if isinstance(table, dict) else []
+    if not isinstance(value, list) or not all(isinstance(k, str) for k in value):
+        raise DesignError(key, "expected a list of dotted keys, e.g. [\"engine.rated_power_hp\"]")
+    for k in value:
+        spec = spec_of(k)
+        if spec is None or spec.range is None:
+            raise DesignError(key, f"{show(k)} is not a numeric design key; give dotted keys such as \"cylinders.boom.bore_mm\"")
+        if not spec.overridable:
+            raise DesignError(key, f"{k} cannot go beyond its range {spec.range[0]:g} to {spec.range[1]:g} {spec.unit} "
+                                   f"({spec.why}); remove it from the list")
+    return frozenset(value)
+
+
+MAX_DEPTH = 12
+
+
+def check_depth(obj: Any, what: str, key: str = "") -> None:
+    """Refuse tables or lists nested deeper than :data:`MAX_DEPTH` (no key of a design is deeper than 5)."""
+    stack = [(obj, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise DesignError(key, f"{what} nests tables or lists more than {MAX_DEPTH} levels deep; "
+                                   "no design or scenario key is deeper than 5")
+        if isinstance(node, dict):
+            stack.extend((v, depth + 1) for v in node.values())
+        elif isinstance(node, list):
+            stack.extend((v, depth + 1) for v in node)
 
 
 def _reject_unknown(table: Mapping, valid, prefix: str) -> None:
@@ -499,7 +725,7 @@ def _reject_unknown(table: Mapping, valid, prefix: str) -> None:
             raise DesignError(where, "unknown key" + _suggest(k, valid))
 
 
-def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
+def _parse(table: Any, schema: Mapping, prefix: str, allowed=frozenset()) -> dict:
     if not isinstance(table, dict):
         raise DesignError(prefix, f"expected a table, got {type(table).__name__}")
     _reject_unknown(table, schema, prefix)
@@ -514,7 +740,7 @@ def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
                     out[k] = None
                     continue
                 raise DesignError(key, "missing table; add a [" + key + "] section (see the reference design: excavator-size init)")
-            out[k] = _parse(table[k], sub, key)
+            out[k] = _parse(table[k], sub, key, allowed)
             continue
         if k not in table:
             if sub.default is REQUIRED:
@@ -525,24 +751,26 @@ def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
             continue
         v = table[k]
         if sub.kind in ("float",):
-            out[k] = _number(v, key, sub)
+            out[k] = number(v, key, sub, allowed)
         elif sub.kind == "int":
             if isinstance(v, bool) or not isinstance(v, int):
-                raise DesignError(key, f"expected a whole number, got {v!r}; give {sub.hint}")
-            out[k] = int(_number(v, key, sub))
+                raise DesignError(key, f"expected a whole number, got {show(v)}; give {sub.hint}")
+            out[k] = int(number(v, key, sub, allowed))
         elif sub.kind == "str":
             if not isinstance(v, str) or not v.strip():
-                raise DesignError(key, f"expected a non-empty text, got {v!r}")
+                raise DesignError(key, f"expected a non-empty text, got {show(v)}")
             if sub.choices and v not in sub.choices:
-                raise DesignError(key, f"must be one of {', '.join(sub.choices)}, got {v!r}")
+                raise DesignError(key, f"must be one of {', '.join(sub.choices)}, got {show(v)}")
             out[k] = v
         elif sub.kind == "bool":
             if not isinstance(v, bool):
                 raise DesignError(key, f"expected true or false, got {v!r}")
             out[k] = v
+        elif sub.kind == "keylist":
+            out[k] = tuple(sorted(allowed))
         elif sub.kind == "name":
             if not isinstance(v, str) or not NAME_RE.fullmatch(v) or v in (".", ".."):
-                raise DesignError(key, f"must be a short name of letters, digits, '.', '_' or '-' (it names the report folder), got {v!r}")
+                raise DesignError(key, f"must be a short name of letters, digits, '.', '_' or '-' (it names the report folder), got {show(v)}")
             out[k] = v
         elif sub.kind == "strlist":
             if not isinstance(v, list) or not all(isinstance(s, str) for s in v):
@@ -553,9 +781,9 @@ def _parse(table: Any, schema: Mapping, prefix: str) -> dict:
                 raise DesignError(key, "expected a list of motion cases such as [\"EEE\", \"ERR\"] (E or R for boom, arm, bucket)")
             out[k] = tuple(c.upper() for c in v)
         elif sub.kind == "pin":
-            out[k] = _pin(v, key)
+            out[k] = _pin(v, key, allowed)
         elif sub.kind == "point":
-            out[k] = _point(v, key)
+            out[k] = _point(v, key, allowed)
     return out
 
 
@@ -574,11 +802,17 @@ def parse_override(text: str) -> tuple[str, Any]:
         parsed = tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError:
         parsed = value
+    except RecursionError:
+        raise DesignError(key, f"the value nests lists or tables more than {MAX_DEPTH} levels deep; give a number or a text") from None
+    except ValueError:  # an integer of more than 4300 digits (int_max_str_digits)
+        raise DesignError(key, "the value is an integer of more than 4300 digits; give a number in range") from None
+    check_depth(parsed, "the value", key)
     return key, parsed
 
 
 def apply_overrides(raw: dict, overrides) -> dict:
     """Return a copy of the raw TOML mapping with dotted-key overrides applied."""
+    check_depth(raw, "the design")
     out = copy.deepcopy(raw)
     for item in overrides or ():
         key, value = parse_override(item) if isinstance(item, str) else item
@@ -602,6 +836,7 @@ def apply_overrides(raw: dict, overrides) -> dict:
         last = parts[-1]
         if not isinstance(schema, dict) or last not in schema:
             raise DesignError(key, "unknown key" + _suggest(last, schema if isinstance(schema, dict) else {}))
+        check_depth(value, "the value", key)
         node[last] = value
     return out
 
@@ -610,7 +845,8 @@ def apply_overrides(raw: dict, overrides) -> dict:
 
 
 def _build(raw: dict, source: str, digest: str) -> Design:
-    p = _parse(raw, SCHEMA, "")
+    check_depth(raw, "the design")
+    p = _parse(raw, SCHEMA, "", _allowed_out_of_range(raw))
     links = Links(*(Link(**{
         "length_m": p["links"][j]["length_mm"],
         "com_from_distal_pin_m": p["links"][j]["com_from_distal_pin_mm"],
@@ -708,6 +944,7 @@ def _build(raw: dict, source: str, digest: str) -> Design:
                       mechanical_power_convention=si["mechanical_power_convention"], port_model=si["port_model"],
                       holding_speed_m_s=si["holding_speed_mm_s"], counterbalance_ratio=si["counterbalance_ratio"]),
         source=source, sha256=digest, raw=raw, thesis_reference=p["design"]["thesis_reference"],
+        allow_out_of_range=p["design"]["allow_out_of_range"],
         **_spec_keys(p),
     )
     return design
@@ -792,16 +1029,23 @@ def read_toml(path: Path, what: str, fix_missing: str) -> tuple[dict, bytes]:
     except (IsADirectoryError, PermissionError) as exc:
         raise DesignError("", f"cannot read {what} {path}: {exc.strerror}") from None
     try:
-        return tomllib.loads(data.decode("utf-8")), data
+        parsed = tomllib.loads(data.decode("utf-8"))
     except UnicodeDecodeError:
         raise DesignError("", f"{what} {path} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise DesignError("", f"{what} {path} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise DesignError("", f"{what} {path} nests lists or tables too deeply to read; no key is deeper than 5") from None
+    except ValueError:  # an integer of more than 4300 digits (int_max_str_digits)
+        raise DesignError("", f"{what} {path} holds an integer of more than 4300 digits; give numbers in range") from None
+    check_depth(parsed, f"{what} {path}")
+    return parsed, data
 
 
 def parse_design_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Design:
     """Build a design from an already-parsed TOML mapping, without the checks that need kinematics
     (see :func:`parse_design`; the validated form is :func:`excavator_sizing.validation.design_from_mapping`)."""
+    check_depth(raw, "the design")
     return _build(copy.deepcopy(dict(raw)), source, "")
 
 

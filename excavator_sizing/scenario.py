@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from .design import JOINTS, DesignError, read_toml
+from .design import JOINTS, DesignError, F, check_depth, number, read_toml, show
 from .resources import data_path
 
 SCENARIO_DIR = data_path("scenarios")
@@ -266,6 +266,22 @@ _COMMAND: dict[str, tuple] = {
     "hold_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), None, "a duration in seconds, 0 or more"),
     "close_time_s": ("float", 1.0, (">=", 0.0), ("<=", 3600.0), 0.0, "a time in seconds, 0 or more"),
 }
+#: Plausible ranges of the numeric keys, beside their specs above (checked after conversion to SI, as in the
+#: design file: ``design.number``); none is overridable (a scenario describes a run, not a machine).
+_TIME = ((0.0, 600.0), "a valve command within a 10 min run (the simulation's cost grows with time)")
+_PLAUSIBLE: dict[str, tuple[tuple[float, float], str]] = {
+    "scenario.t_end_s": ((0.001, 600.0), "a 1 ms transient to a 10 min run (the simulation's cost grows with time)"),
+    "scenario.output_step_s": ((1e-5, 1.0), "10 us resolves the fastest valve and chamber transients"),
+    "supply.compensator_band_mpa": ((0.01, 10.0), "compensator bands of real pumps (a few tenths of a MPa)"),
+    "supply.hose_volume_l": ((0.01, 100.0), "a short hose to the pipes of a mid-size machine"),
+    "initial.nudge_mm": ((0.0, 50.0), "inside the stroke of the shortest cylinder"),
+    "solver.rtol": (RANGE_RTOL, "tighter is below the float noise of the model; looser is no answer"),
+    "solver.max_rhs_evaluations": ((1.0e3, 1.0e9), "the work budget's own bounds"),
+    "solver.max_wall_time_s": ((1.0, 86400.0), "a second to a day"),
+    "commands.opening": ((-1.0, 1.0), "fully open either way"),
+    **{f"commands.{k}": _TIME for k in ("ramp_time_s", "start_s", "close_at_s", "hold_s", "close_time_s")},
+}
+_UNITS = (("_mpa", "MPa"), ("_mm", "mm"), ("_l", "L"), ("_s", "s"))
 _TOP = ("scenario", "supply", "initial", "solver", "commands")
 
 
@@ -290,7 +306,7 @@ def _table(raw: Mapping, key: str, prefix: str, required: bool) -> Mapping:
         return {}
     value = raw[key]
     if not isinstance(value, dict):
-        raise DesignError(where, f"expected a table, got {type(value).__name__} {value!r}")
+        raise DesignError(where, f"expected a table, got {type(value).__name__} {show(value)}")
     return value
 
 
@@ -305,29 +321,22 @@ def _value(table: Mapping, key: str, spec: tuple, prefix: str):
     v = table[key]
     if kind == "str":
         if not isinstance(v, str) or not v.strip():
-            raise DesignError(where, f"expected a non-empty text, got {v!r}")
+            raise DesignError(where, f"expected a non-empty text, got {show(v)}")
         return v
     if kind == "choice":
         if not isinstance(v, str) or v not in extra:
-            raise DesignError(where, f"must be one of {', '.join(extra)}, got {v!r}")
+            raise DesignError(where, f"must be one of {', '.join(extra)}, got {show(v)}")
         return v
     if kind == "bool":
         if not isinstance(v, bool):
-            raise DesignError(where, f"expected true or false, got {type(v).__name__} {v!r}")
+            raise DesignError(where, f"expected true or false, got {type(v).__name__} {show(v)}")
         return v
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise DesignError(where, f"expected a number, got {type(v).__name__} {v!r}; give {hint}")
-    x = float(v)
-    if not math.isfinite(x):
-        raise DesignError(where, f"must be finite, got {v!r}; give {hint}")
-    for bound in (low, high):
-        if bound is None:
-            continue
-        op, limit = bound
-        ok = {">": x > limit, ">=": x >= limit, "<": x < limit, "<=": x <= limit}[op]
-        if not ok:
-            raise DesignError(where, f"must be {op} {limit:g}, got {v!r}; give {hint}")
-    return x * extra
+    bounds = {{">": "gt", ">=": "ge", "<": "lt", "<=": "le"}[b[0]]: b[1] for b in (low, high) if b is not None}
+    plausible = _PLAUSIBLE.get(where if not prefix.startswith("commands.") else f"commands.{key}")
+    unit = next((u for suffix, u in _UNITS if key.endswith(suffix)), "")
+    spec = F(scale=extra, hint=hint, unit=unit, range=plausible[0] if plausible else None,
+             why=plausible[1] if plausible else "", **bounds)
+    return number(v, where, spec)  # huge integers, subnormals, SI overflow and the plausible range
 
 
 def scenario_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Scenario:
@@ -341,6 +350,7 @@ def scenario_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> 
     """
     if not isinstance(raw, Mapping):
         raise DesignError("", f"a scenario must be a table, got {type(raw).__name__}")
+    check_depth(raw, "the scenario")
     _reject_unknown(raw, _TOP, "")
     parsed: dict[str, dict] = {}
     for section, schema in _SCHEMA.items():

@@ -289,11 +289,11 @@ def test_wrong_type_for_a_number(tmp_path, table, key, value, fragments):
 @pytest.mark.parametrize("value", ["1001.0", "true", '"1001"'])
 def test_wrong_type_for_a_whole_number(tmp_path, value):
     check(bad_file(tmp_path, "duty", "samples", value), "duty.samples", "expected a whole number",
-          "whole number from 11 to 1000000")
+          "whole number from 11 to 100000")
 
 
 def test_whole_number_out_of_range(tmp_path):
-    check(bad_file(tmp_path, "duty", "samples", "5"), "duty.samples", "must be >= 11", "from 11 to 1000000")
+    check(bad_file(tmp_path, "duty", "samples", "5"), "duty.samples", "must be >= 11", "from 11 to 100000")
 
 
 @pytest.mark.parametrize("value", ["nan", "inf", "-inf", "+nan"])
@@ -724,3 +724,161 @@ def test_issue8_keys_default_when_left_out(tmp_path):
     assert all(c.counterbalance_setting_pa == 0.0 for c in d.cylinders)
     # the bundled file's floor is the default
     assert load_design().joints.min_transmission_angle_rad == d.joints.min_transmission_angle_rad
+# --------------------------------------------------------------------------------------------
+# plausible ranges (issue 11): every numeric key has one, checked in SI, with unit-slip hints
+# --------------------------------------------------------------------------------------------
+def _numeric_specs():
+    from excavator_sizing import design as dz
+
+    out = []
+
+    def walk(schema, prefix):
+        for k, spec in schema.items():
+            key = f"{prefix}.{k}" if prefix else k
+            spec = spec[1] if isinstance(spec, tuple) else spec
+            if isinstance(spec, dict):
+                walk(spec, key)
+            elif spec.kind in ("float", "int"):
+                out.append((key, spec))
+            elif spec.kind in ("pin", "point"):
+                out.append((f"{key}.x_mm", dz.COORD))
+
+    walk(dz.SCHEMA, "")
+    return out
+
+
+def test_every_numeric_key_has_a_range_with_a_reason_inside_its_validity_bounds():
+    specs = _numeric_specs()
+    assert len(specs) > 60
+    for key, spec in specs:
+        assert spec.range is not None and spec.why, key
+        lo, hi = spec.range
+        assert lo <= hi, key
+        for bound, ok in ((spec.gt, lambda b: lo >= b), (spec.ge, lambda b: lo >= b),
+                          (spec.lt, lambda b: hi <= b), (spec.le, lambda b: hi <= b)):
+            assert bound is None or ok(bound), (key, spec.range, bound)
+
+
+def test_the_thesis_machine_lies_inside_every_range(ref):
+    """The reference (a tractor-mounted backhoe) is backhoe-class: it must be plausible by construction."""
+    from excavator_sizing import design as dz
+
+    raw = tomllib.loads(BUNDLED)
+    for key, spec in _numeric_specs():
+        node = raw
+        for p in key.split("."):
+            node = node.get(p) if isinstance(node, dict) else None
+        if isinstance(node, (int, float)):
+            lo, hi = spec.range
+            assert lo <= node <= hi, (key, node, spec.range)
+    assert dz.spec_of("cylinders.boom.barrel_pin.x_mm") is dz.COORD and dz.spec_of("nope.x") is None
+
+
+@pytest.mark.parametrize("setting, key, fragments", [
+    ("links.boom.length_mm=1.16", "links.boom.length_mm", ("1.16 mm", "100 to 10000 mm", "did you mean 1160 mm?", "metres")),
+    ("cylinders.boom.bore_mm=0.0635", "cylinders.boom.bore_mm", ("0.0635 mm", "did you mean 63.5 mm?")),
+    ("pump.supply_pressure_mpa=145", "pump.supply_pressure_mpa", ("did you mean 14.5 MPa?", "bar")),
+    ("pump.supply_pressure_mpa=14500000", "pump.supply_pressure_mpa", ("did you mean 14.5 MPa?", "pascals")),
+    ("soil.critical_force_kn=4500", "soil.critical_force_kn", ("did you mean 4.5 kN?", "newtons")),
+    ("fluid.bulk_modulus_mpa=1.6", "fluid.bulk_modulus_mpa", ("did you mean 1600 MPa?", "GPa")),
+    ("pump.efficiency=0.85e-2", "pump.efficiency", ("0.3 to 1",)),
+    ("links.boom.mass_kg=0.01", "links.boom.mass_kg", ("1 to 20000 kg", "design.allow_out_of_range")),
+])
+def test_out_of_range_values_name_key_value_range_and_likely_fix(setting, key, fragments):
+    check(raises(overrides=[setting]), key, *fragments)
+
+
+def test_range_is_checked_in_si_units():
+    # finite in horsepower, infinite in watts: refused, never a limit of inf kW
+    check(raises(overrides=["engine.rated_power_hp=1e308"]), "engine.rated_power_hp", "overflows")
+    # positive in millimetres, 0 in metres
+    check(raises(overrides=["cylinders.boom.bore_mm=5e-324"]), "cylinders.boom.bore_mm", "rounds to 0")
+
+
+def test_allow_out_of_range_waives_only_overridable_ranges():
+    allow = 'design.allow_out_of_range=["engine.rated_power_hp", "links.boom.length_mm"]'
+    d = load_design(overrides=["engine.rated_power_hp=1000", "links.boom.length_mm=1200", allow])
+    assert d.engine.rated_power_w == pytest.approx(1000 * HP_W) and d.allow_out_of_range == (
+        "engine.rated_power_hp", "links.boom.length_mm")
+    # the validity bound still holds
+    check(raises(overrides=["engine.rated_power_hp=-1", allow]), "engine.rated_power_hp", "must be > 0")
+    check(raises(overrides=['design.allow_out_of_range=["fluid.density_kg_m3"]']), "design.allow_out_of_range",
+          "fluid.density_kg_m3 cannot go beyond")
+    check(raises(overrides=['design.allow_out_of_range=["links.boom.lenght_mm"]']), "design.allow_out_of_range",
+          "not a numeric design key")
+    check(raises(overrides=['design.allow_out_of_range="engine.rated_power_hp"']), "design.allow_out_of_range",
+          "list of dotted keys")
+    check(raises(overrides=['design.allow_out_of_range=["duty.samples"]']), "design.allow_out_of_range", "cannot go beyond")
+
+
+def test_integers_of_any_size_and_deep_nesting_are_read_safely(tmp_path):
+    huge = "1" + "0" * 400  # beyond float range
+    check(raises(overrides=[f"cylinders.boom.bore_mm={huge}"]), "cylinders.boom.bore_mm", "about 401 digits")
+    check(bad_file(tmp_path, "cylinders.boom", "bore_mm", huge), "cylinders.boom.bore_mm", "floating-point")
+    check(bad_file(tmp_path, "duty", "samples", huge), "duty.samples", "digits")
+    longer = "1" + "0" * 5000  # beyond Python's int-to-text limit: tomllib raises ValueError
+    check(raises(overrides=[f"cylinders.boom.bore_mm={longer}"]), "cylinders.boom.bore_mm", "4300 digits")
+    err = raises(write(tmp_path, edit(BUNDLED, "cylinders.boom", "bore_mm", longer)))
+    assert err.key == "" and "4300 digits" in str(err)
+    deep = "[" * 5000 + "]" * 5000
+    err = raises(write(tmp_path, edit(BUNDLED, "cylinders.boom", "bore_mm", deep)))
+    assert "nests" in str(err)
+    check(raises(overrides=[f"cylinders.boom.bore_mm={deep}"]), "cylinders.boom.bore_mm", "nests")
+    check(raises(overrides=["cylinders.boom.bore_mm=" + "[" * 20 + "]" * 20]), "cylinders.boom.bore_mm", "12 levels")
+    with pytest.raises(DesignError, match="12 levels"):
+        nested: dict = {}
+        node = nested
+        for _ in range(30):
+            node["a"] = {}
+            node = node["a"]
+        design_from_mapping({**tomllib.loads(BUNDLED), "x": nested})
+    check(raises(overrides=["links.boom.mass_kg=1e-300"]), "links.boom.mass_kg", "plausible range")
+
+
+def test_scenario_keys_have_ranges_and_the_output_grid_is_bounded():
+    from excavator_sizing.scenario import MAX_OUTPUT_SAMPLES, scenario_from_mapping
+
+    def raw(**scenario):
+        return {"scenario": {"name": "x", "t_end_s": 2.0, **scenario},
+                "commands": {j: {"opening": 0.5} for j in ("boom", "arm", "bucket")}}
+
+    for mapping, key, fragment in [
+        ({**raw(), "supply": {"model": "compensated", "compensator_band_mpa": 1e-300}}, "supply.compensator_band_mpa",
+         ">= 0.01"),
+        ({**raw(), "supply": {"model": "compensated", "compensator_band_mpa": 50.0}}, "supply.compensator_band_mpa",
+         "0.01 to 10 MPa"),
+        (raw(output_step_s=1e-9), "scenario.output_step_s", "1e-05 to 1 s"),
+        (raw(output_step_s=2.0), "scenario.output_step_s", "<= 1"),
+        ({**raw(), "solver": {"rtol": 1e-15}}, "solver.rtol", ">= 1e-10"),
+        (raw(t_end_s=int("1" + "0" * 400)), "scenario.t_end_s", "digits"),
+    ]:
+        with pytest.raises(DesignError) as info:
+            scenario_from_mapping(mapping)
+        assert info.value.key == key and fragment in str(info.value), (key, str(info.value))
+    step = 1e-5
+    with pytest.raises(DesignError) as info:
+        scenario_from_mapping(raw(t_end_s=step * MAX_OUTPUT_SAMPLES * 1.5, output_step_s=step))
+    assert info.value.key == "scenario.output_step_s" and "output samples" in str(info.value)
+    ok = scenario_from_mapping(raw(t_end_s=step * (MAX_OUTPUT_SAMPLES - 10), output_step_s=step))
+    assert ok.output_step_s == step
+
+
+def test_readme_key_table_shows_each_range_of_the_schema():
+    from excavator_sizing import design as dz
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    rows = [ln for ln in readme.splitlines() if ln.startswith("| `") and ln.count("|") >= 6]
+    checked = 0
+    for row in rows:
+        key = re.match(r"\| `([^`]+)`", row).group(1).replace("<j>", "boom")
+        spec = dz.spec_of(key)
+        if spec is not None and spec.kind in ("pin", "point"):
+            spec = dz.COORD
+        if spec is None or spec.range is None:
+            continue
+        unit = f" {spec.unit}" if spec.unit and spec.unit != "-" else ""
+        lo, hi = spec.range
+        assert f"{lo:g} to {hi:g}{unit}" in row, (key, row)
+        assert ("(overridable)" in row) == spec.overridable, (key, row)
+        checked += 1
+    assert checked > 50
