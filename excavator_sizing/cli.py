@@ -54,7 +54,8 @@ class _Group(click.Group):
 
     def invoke(self, ctx):
         try:
-            return super().invoke(ctx)
+            with _finite().strict_numerics():
+                return super().invoke(ctx)
         except click.exceptions.Exit:
             raise
         except click.UsageError as exc:  # an option or argument click rejected: one line too
@@ -72,7 +73,11 @@ class _Group(click.Group):
         except Exception as exc:  # noqa: BLE001 - only user errors are caught; the rest re-raise
             if isinstance(exc, _user_errors()):
                 message = str(exc).replace("\n", " ")
+                if getattr(exc, "what", None) is not None and not exc.key:  # a non-finite quantity, no key known
+                    message += _suspects()
                 _fail(message)
+            if isinstance(exc, (ArithmeticError, Warning)) and not os.environ.get("EXCAVATOR_SIZE_DEBUG"):
+                _fail(_finite().failure_message(exc) + _suspects())
             if isinstance(exc, OSError) and exc.filename is not None:
                 _fail(f"{exc.filename}: {exc.strerror or exc}")
             if os.environ.get("EXCAVATOR_SIZE_DEBUG"):
@@ -81,6 +86,21 @@ class _Group(click.Group):
             detail = str(exc).replace("\n", " ")
             _fail(f"internal error: {type(exc).__name__}: {detail} (set EXCAVATOR_SIZE_DEBUG=1 for the traceback)",
                   EXIT_INTERNAL)
+
+
+_LOADED: list = []  # the design of the running command, for naming suspects of a numerical failure
+
+
+def _suspects() -> str:
+    """The inputs of the loaded design that are beyond their plausible range (design.allow_out_of_range)."""
+    if not _LOADED:
+        return ""
+    design = _LOADED[-1]
+    keys = list(getattr(design, "allow_out_of_range", ()) or ())
+    if not keys:
+        return "; every input is within its plausible range, so the combination is outside the model: " \
+               "report it with the design file"
+    return f"; inputs beyond their plausible range (design.allow_out_of_range): {', '.join(keys)}; bring them into range"
 
 
 # ----------------------------------------------------------------------------- shared options
@@ -104,10 +124,22 @@ def _format_option(f):
                         help="table: a rich table; csv or json: machine-readable on stdout.")(f)
 
 
-def _load(design_path, sets):
-    from .design import load_design
+def _load(design_path, sets, quiet: bool = True):
+    from .design import ANNOUNCE_SAMPLES, SAMPLE_BYTES, SAMPLE_SECONDS, load_design
 
-    return load_design(design_path, list(sets))
+    design = load_design(design_path, list(sets))
+    _LOADED.append(design)
+    n = design.duty.samples
+    if n > ANNOUNCE_SAMPLES and _interactive():  # on a terminal only: a piped exit-2 run prints one line, no more
+        _info(quiet, f"note: duty.samples = {n}: sizing will hold about {n * SAMPLE_BYTES / 1e6:,.0f} MB and take about "
+                     f"{n * SAMPLE_SECONDS:.0f} s per pass (measured {SAMPLE_BYTES / 1e3:.1f} kB and "
+                     f"{SAMPLE_SECONDS * 1e3:.2f} ms per sample)")
+    return design
+
+
+def _interactive() -> bool:
+    """stderr is a terminal (and progress is not switched off): notes that are not the result may be shown."""
+    return sys.stderr.isatty() and not os.environ.get("EXCAVATOR_SIZE_NO_PROGRESS")
 
 
 def _console(stderr: bool = False):
@@ -166,7 +198,7 @@ class _Progress:
 
 
 def _progress(quiet: bool) -> _Progress:
-    return _Progress(enabled=(not quiet) and sys.stderr.isatty() and not os.environ.get("EXCAVATOR_SIZE_NO_PROGRESS"))
+    return _Progress(enabled=(not quiet) and _interactive())
 
 
 # ----------------------------------------------------------------------------- output helpers
@@ -291,6 +323,19 @@ def _sizing():
     from . import sizing
 
     return sizing
+
+
+def _finite():
+    from . import finite
+
+    return finite
+
+
+def SIZE_NOT_APPLICABLE(column: str) -> bool:  # noqa: N802 - a predicate used like a constant set
+    """Size-table columns whose NaN or inf is a documented "not applicable" (shown '-', JSON null): an
+    optimal bore no load sets (``optimal_bore_*``: set by the rod, or no held load), a buckling factor with
+    no compressive load, a shortest cycle time when no cycle fits the engine (a verdict)."""
+    return column.startswith(("optimal_bore", "minimum_cycle_time")) or column == "buckling_factor"
 
 
 EXAMPLES = {
@@ -547,7 +592,7 @@ def report(design_path, out, simulate, timeseries, sets, quiet):
     """
     import signal
 
-    design = _load(design_path, sets)
+    design = _load(design_path, sets, quiet)
     target = Path(out) if out else Path("reports") / design.name
     from . import report as rp
 
@@ -607,9 +652,9 @@ def check(design_path, basis, fmt, sets, quiet):
     Prints one line per limit (only failed ones with --quiet), each with its margin, and exits
     0 when every limit is met, 1 when one fails, 2 on bad input. Does not load the plotting stack.
     """
-    design = _load(design_path, sets)
+    design = _load(design_path, sets, quiet)
     result = _sizing().check_design(design, basis=basis)
-    limits = _rows(result.limits)
+    limits = _finite().guard_limits(_rows(result.limits))
     used_basis = basis or design.sizing.power_basis
     if fmt == "json":
         click.echo(json.dumps({"design": design.name, "source": design.source, "bores": "design", "basis": used_basis,
@@ -699,11 +744,11 @@ Examples:
 @_common_options
 def sweep(design_path, cycle_time, load, bores, fmt, sets, quiet):
     """Peak joint torques and powers of the eight motion cases (thesis Table 6.4), free and digging."""
-    design = _load(design_path, sets)
+    design = _load(design_path, sets, quiet)
     _check_cycle_time(cycle_time)
     with _progress(quiet) as progress:
         progress("sweeping the motion cases", 0, 1)
-        rows = _rows(_sizing().sweep(design, cycle_time_s=cycle_time, bores=bores))
+        rows = _rows(_finite().finite_rows(_sizing().sweep(design, cycle_time_s=cycle_time, bores=bores), "sweep"))
     if load != "all":
         rows = [r for r in rows if r.get("load") == load]
     t = cycle_time or design.duty.cycle_time_s
@@ -734,10 +779,14 @@ Examples:
 @_common_options
 def size(design_path, which, fmt, sets, quiet):
     """Cylinder bores (optimal and catalogue), valve ports, rod buckling and the power budget."""
-    design = _load(design_path, sets)
+    design = _load(design_path, sets, quiet)
     with _progress(quiet) as progress:
         progress("sizing the design", 0, 1)
         result = _sizing().size_design(design)
+    fn = _finite()
+    fn.finite_rows(result.cylinders, "cylinder sizing", not_applicable=SIZE_NOT_APPLICABLE)
+    fn.finite_rows(result.power, "power budget", not_applicable=SIZE_NOT_APPLICABLE)
+    fn.finite_rows([getattr(result, "pump", {}) or {}], "pump flow", not_applicable=SIZE_NOT_APPLICABLE)
     cylinders, power = _rows(result.cylinders), _rows(result.power)
     flags = _rows(getattr(result, "flags", []))
     if fmt == "json":
@@ -783,7 +832,7 @@ def soil(design_path, curve, fmt, sets, quiet):
 
     from .soil import n_factor_curve, soil_factors
 
-    design = _load(design_path, sets)
+    design = _load(design_path, sets, quiet)
     sf = soil_factors(design)
     if curve:
         c = n_factor_curve(design)
@@ -902,8 +951,10 @@ def trajectory(design_path, case, load, cycle_time, all_columns, n_rows, fmt, se
     if case not in sizing.MOTION_CASES:
         raise InputError("--case", f"unknown motion case {case!r}; give one of {', '.join(sizing.MOTION_CASES)}")
     _check_cycle_time(cycle_time)
-    design = _load(design_path, sets)
+    design = _load(design_path, sets, quiet)
     data = sizing.case_timeseries(design, case, load, cycle_time_s=cycle_time)
+    for c, values in data.items():
+        _finite().require_finite(values, f"trajectory column {c} ({case}, {load})")
     columns = list(data.keys()) if all_columns else [c for c in TRAJECTORY_COLUMNS if c in data]
     n = len(data["time_s"])
     if fmt == "json":
@@ -947,9 +998,9 @@ def simulate(design_path, scenario_path, formulation, t_end, out, fmt, sets, qui
     table: the run's facts per cylinder; csv: every time sample on stdout; json: the run summary.
     """
     sim = _simulation_api()
-    if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
-        raise InputError("--t-end", f"must be a positive number of seconds, got {t_end!r}")
-    design = _load(design_path, sets)
+    if t_end is not None and not (math.isfinite(t_end) and 0.001 <= t_end <= 600.0):
+        raise InputError("--t-end", f"must be a number of seconds from 0.001 to 600 (as scenario.t_end_s), got {t_end!r}")
+    design = _load(design_path, sets, quiet)
     if out is not None:
         from . import report as rp
 
@@ -959,6 +1010,8 @@ def simulate(design_path, scenario_path, formulation, t_end, out, fmt, sets, qui
     with _progress(quiet) as progress:
         progress("simulating the coupled machine", 0, 1)
         result = sim.simulate_excavator(design, scenario, formulation=formulation, t_end_s=t_end)
+        for column, values in result.columns().items():
+            _finite().require_finite(values, f"simulation column {column}")
         if out is not None:
             folder = rp.write_simulation(design, result, Path(out), overrides=sets, progress=progress)
             _info(quiet, f"wrote {folder}/ (simulation.csv, summary.json, plots/)")

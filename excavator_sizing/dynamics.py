@@ -28,6 +28,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import finite
+
 BLOCK = 4096
 
 
@@ -135,8 +137,9 @@ def link_parameters(design):
 
 def joint_torques(design, q, qd, qdd, tip_force=None):
     """Joint torques [N m], (N, 3), for a design (Eqs 6.16-6.18); see :func:`inverse_dynamics`."""
-    return inverse_dynamics(q, qd, qdd, *link_parameters(design), gravity_m_s2=design.gravity_m_s2,
-                            tip_force_n=tip_force)
+    tau = inverse_dynamics(q, qd, qdd, *link_parameters(design), gravity_m_s2=design.gravity_m_s2,
+                           tip_force_n=tip_force)
+    return finite.require_finite(tau, "joint torques [N m] (Eqs 6.16-6.18)")
 
 
 def mass_matrix(design, q):

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import finite
+
 __all__ = [
     "PROFILES",
     "DEFAULT_N_SAMPLES",
@@ -395,6 +397,9 @@ def plan_trajectory(design, start, end, cycle_time_s=None, n=None, profile=None)
     -------
     time_s (N,), q, qd, qdd (N, 3)
     """
-    return plan(start, end, design.duty.cycle_time_s if cycle_time_s is None else cycle_time_s,
-                n=design.duty.samples if n is None else n,
-                profile=design.duty.profile if profile is None else profile)
+    out = plan(start, end, design.duty.cycle_time_s if cycle_time_s is None else cycle_time_s,
+               n=design.duty.samples if n is None else n,
+               profile=design.duty.profile if profile is None else profile)
+    for name, values in zip(("time [s]", "joint angles [rad]", "joint rates [rad/s]", "joint accelerations [rad/s2]"), out):
+        finite.require_finite(values, f"trajectory {name} (Eqs 6.13-6.15)", "duty.cycle_time_s")
+    return out

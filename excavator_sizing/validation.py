@@ -60,6 +60,10 @@ def validate_design(design: Design) -> Design:
     if design.soil.model == "wedge":
         validate_wedge(design)
     ranges = kinematics.joint_ranges(design)
+    for j, row in zip(JOINTS, ranges):
+        if not all(math.isfinite(float(v)) for v in row):
+            raise DesignError(f"joints.{j}.nominal_deg", f"the {j} joint's working range cannot be computed from this pose "
+                                                          f"and these pins; give joints.{j}.min_deg and max_deg or fix the pins")
     return dataclasses.replace(design, ranges_rad=tuple(tuple(float(v) for v in row) for row in ranges))
 
 
@@ -105,6 +109,9 @@ def validate_geometry(design: Design) -> None:
         length, jac, sin_mu = kinematics.cylinder_geometry(design, j, grid)
         if j == "bucket" and lk is not None and np.any(kinematics.fourbar_joint(design, grid)[3] < 0):
             raise DesignError(f"joints.{j}.max_deg", "the bucket four-bar cannot close over this range; narrow the range or fix [linkage]")
+        if not (np.all(np.isfinite(length)) and np.all(np.isfinite(jac)) and np.all(np.isfinite(sin_mu))):
+            raise DesignError(f"joints.{j}.max_deg", f"the {j} cylinder's length cannot be computed over this range "
+                                                     "(the pins or the four-bar do not close everywhere); narrow the range")
         tol = 1e-9
         bad = (length < cyl.closed_length_m - tol) | (length > cyl.extended_length_m + tol)
         bad |= sin_mu < np.sin(design.joints.min_transmission_angle_rad)
