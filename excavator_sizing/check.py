@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import finite as fn
 from . import power as pw
 from . import remedies as rm
 from .design import HP_W, JOINTS, Design, DesignError
@@ -61,12 +62,20 @@ class CheckResult:
                           "passed": self.passed, "limits": self.limits})
 
 
+def _pct(margin: float) -> str:
+    """A margin as a signed percentage, short whatever its size (no 300-digit margins)."""
+    return f"{margin * 100:+.1f} %" if abs(margin) < 1e4 else f"{margin * 100:+.3g} %"
+
+
 def _fmt(value: float, unit: str) -> str:
     return f"{value:.4g} {unit}".rstrip()
 
 
 def limit_row(limit_id, name, value, limit, unit, higher_is_worse=True, scale=1.0, note=""):
     """One limit: value against limit (SI inside, shown in ``unit`` via ``scale``), margin as a fraction."""
+    fn.require_finite(limit, f"the threshold of limit {limit_id} ({name})")
+    if math.isnan(value):  # +inf is "no port can pass the flow"; a NaN is never a verdict
+        fn.require_finite(value, f"the value of limit {limit_id} ({name})")
     if not math.isfinite(value):
         return {"id": limit_id, "name": name, "bores": "design", "value": None, "limit": float(limit) * scale,
                 "unit": unit, "margin": None, "passed": False,
@@ -78,10 +87,10 @@ def limit_row(limit_id, name, value, limit, unit, higher_is_worse=True, scale=1.
     passed = value <= limit if higher_is_worse else value >= limit
     if higher_is_worse:
         msg = (f"{name}: {_fmt(value * scale, unit)} {'within' if passed else 'exceeds'} the limit "
-               f"{_fmt(limit * scale, unit)} (margin {margin * 100:+.1f} %)")
+               f"{_fmt(limit * scale, unit)} (margin {_pct(margin)})")
     else:
         msg = (f"{name}: {_fmt(value * scale, unit)} {'meets' if passed else 'falls short of'} the required >= "
-               f"{_fmt(limit * scale, unit)} (margin {margin * 100:+.1f} %)")
+               f"{_fmt(limit * scale, unit)} (margin {_pct(margin)})")
     if note:
         msg += f"; {note}"
     return {"id": limit_id, "name": name, "bores": "design", "value": float(value) * scale, "limit": float(limit) * scale,
@@ -188,7 +197,7 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
             return column(f"{j}_{name}")
 
         # valve rating on the supply or return path
-        path = max(peak(f"{j}_flow_m3_s"), peak(f"{j}_return_flow_m3_s"))
+        path = fn.peak([peak(f"{j}_flow_m3_s"), peak(f"{j}_return_flow_m3_s")], f"{j} valve path flow [m3/s]")
         row = limit_row(f"{j}_valve_flow", f"{j} valve flow (supply or return path)", path, design.valves.max_flow_m3_s,
                         "L/min", scale=6e4)
         _attach(row, [(rm.remedy("valves.max_flow_l_min", path * 6e4, f"valves.max_flow_l_min = {rm.round_up(path * 6e4):g}"),
@@ -270,8 +279,9 @@ def check_design(design: Design, basis: str | None = None, cycle_time_s: float |
         limits.append(row)
 
         # rod buckling under the largest compression, braking included
-        push = float(np.max(np.maximum(f, 0.0)))
-        p_cr = euler_buckling_load_n(cyl.rod_m, cyl.extended_length_m, design.sizing.rod_elastic_modulus_pa)
+        push = fn.peak(np.maximum(f, 0.0), f"{j} peak compression [N]")  # a NaN must not read as "never in compression"
+        p_cr = fn.require_finite(euler_buckling_load_n(cyl.rod_m, cyl.extended_length_m, design.sizing.rod_elastic_modulus_pa),
+                                 f"{j} rod buckling load [N]", f"cylinders.{j}.rod_mm")
         sf = design.sizing.buckling_safety_factor
         if push > 0.0:
             row = limit_row(f"{j}_rod_buckling", f"{j} rod buckling factor", p_cr / push, sf, "", higher_is_worse=False)

@@ -200,8 +200,9 @@ def _is_number(v) -> bool:
 def guard_limits(limits: list) -> list:
     """No verdict from a non-finite number; returns ``limits`` (dicts of ``sizing.check_design``) unchanged.
 
-    Every threshold is finite; a passing limit has a finite value and margin (a failing one may have
-    ``None``: "n/a", e.g. no port can pass the flow); no message shows 'nan' or 'inf'. Otherwise
+    Every threshold is finite; every value and margin is a finite number or ``None`` (the library's
+    explicit "n/a": no port can pass the flow, a rod never in compression); no message shows 'nan'
+    or 'inf'. Otherwise
     :class:`NonFiniteError` naming the limit and, for its threshold, the design key that sets it.
     """
     for row in limits:
@@ -213,7 +214,7 @@ def guard_limits(limits: list) -> list:
             raise NonFiniteError(f"the threshold of limit {lid} ({name})", limit if _is_number(limit) else math.nan, key)
         for column in ("value", "margin"):
             v = row.get(column)
-            if v is None and not row.get("passed"):
+            if v is None:  # the library's explicit "n/a" (no port can pass the flow; the rod never compressed)
                 continue
             if not _is_number(v) or not math.isfinite(v):
                 raise NonFiniteError(f"the {column} of limit {lid} ({name})", v if _is_number(v) else math.nan)

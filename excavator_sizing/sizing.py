@@ -28,6 +28,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import brentq
 
+from . import finite as fn
 from . import power as pw
 from .design import JOINTS, Design, DesignError
 from .dynamics import joint_torques
@@ -174,8 +175,8 @@ def return_flows_m3_s(piston_velocity_m_s, bore_m, rod_m, area_rule="working"):
 def peak_pressure_pa(force_n, bore_m, rod_m, area_rule="working"):
     """Largest |pressure drop| [Pa] a force history needs at a given bore (Figure 6.19)."""
     f = np.asarray(force_n)
-    push = float(np.max(np.maximum(f, 0.0), initial=0.0))
-    pull = float(np.max(np.maximum(-f, 0.0), initial=0.0))
+    push = fn.peak(np.maximum(f, 0.0), "peak push force [N]", initial=0.0)  # a NaN is refused, never dropped
+    pull = fn.peak(np.maximum(-f, 0.0), "peak pull force [N]", initial=0.0)
     ap = hy.piston_area_m2(bore_m)
     if area_rule == "full":
         return max(push, pull) / ap
@@ -525,7 +526,7 @@ def minimum_cycle_time_s(model: PowerModel, rated_power_w: float, basis: str, bo
     Returns the lower bound when even the fastest cycle is within the rating, and infinity when
     not even the slowest one is.
     """
-    f = lambda t: model.peak_w(t, basis) - rated_power_w  # noqa: E731
+    f = lambda t: fn.require_finite(model.peak_w(t, basis) - rated_power_w, f"peak {basis} power [W]")  # noqa: E731
     lo, hi = bounds
     if f(lo) <= 0.0:
         return lo
@@ -577,17 +578,17 @@ def _peaks(design: Design, motions: dict, bores_m, area_rule: str, bores_label: 
         series[(load, case)] = cols
         row = {"case": case, "load": load, "bores": bores_label, "sized": (load, case) in envelope}
         for j in JOINTS:
-            row[f"{j}_peak_torque_Nm"] = float(np.max(np.abs(cols[f"{j}_torque_Nm"])))
+            row[f"{j}_peak_torque_Nm"] = fn.peak_abs(cols[f"{j}_torque_Nm"], f"{j} peak torque [N m] ({load} {case})")
         for j in JOINTS:
-            row[f"{j}_peak_force_N"] = float(np.max(np.abs(cols[f"{j}_cylinder_force_N"])))
+            row[f"{j}_peak_force_N"] = fn.peak_abs(cols[f"{j}_cylinder_force_N"], f"{j} peak force [N] ({load} {case})")
         for j in JOINTS:
-            row[f"{j}_peak_pressure_Pa"] = float(np.max(np.abs(cols[f"{j}_pressure_drop_Pa"])))
+            row[f"{j}_peak_pressure_Pa"] = fn.peak_abs(cols[f"{j}_pressure_drop_Pa"], f"{j} peak pressure [Pa] ({load} {case})")
         for j in JOINTS:
             row[f"{j}_overrunning_fraction"] = float(np.mean(cols[f"{j}_load_class"] == "overrunning"))
-        row["peak_total_power_W"] = float(np.max(cols["total_power_W"]))
-        row["peak_total_power_positive_W"] = float(np.max(cols["total_power_positive_W"]))
-        row["peak_total_flow_m3_s"] = float(np.max(cols["total_flow_m3_s"]))
-        row["peak_pump_power_W"] = float(np.max(cols["pump_power_W"]))
+        row["peak_total_power_W"] = fn.peak(cols["total_power_W"], f"peak total power [W] ({load} {case})")
+        row["peak_total_power_positive_W"] = fn.peak(cols["total_power_positive_W"], f"peak total power [W] ({load} {case})")
+        row["peak_total_flow_m3_s"] = fn.peak(cols["total_flow_m3_s"], f"peak total flow [m3/s] ({load} {case})")
+        row["peak_pump_power_W"] = fn.peak(cols["pump_power_W"], f"peak pump power [W] ({load} {case})")
         row["mechanical_power_convention"] = conv
         rows.append(row)
     return rows, series
@@ -738,8 +739,8 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
         f_all = np.concatenate([a for a, _, _ in per_key.values()])
         f_dr = np.concatenate([d for _, d, _ in per_key.values()])
         f_held = np.concatenate([h for _, _, h in per_key.values()])
-        push, pull = float(np.max(np.maximum(f_dr, 0.0))), float(np.max(np.maximum(-f_dr, 0.0)))
-        push_h, pull_h = float(np.max(np.maximum(f_held, 0.0))), float(np.max(np.maximum(-f_held, 0.0)))
+        push, pull = fn.peak(np.maximum(f_dr, 0.0), f"{j} peak push [N]"), fn.peak(np.maximum(-f_dr, 0.0), f"{j} peak pull [N]")
+        push_h, pull_h = fn.peak(np.maximum(f_held, 0.0), f"{j} held push [N]"), fn.peak(np.maximum(-f_held, 0.0), f"{j} held pull [N]")
         d_drive = bore_for_forces_m(push, pull, cyl.rod_m, ps, rule)
         d_hold = bore_for_forces_m(push_h, pull_h, cyl.rod_m, p_held, rule)
         d_opt = float(np.fmax(d_drive, d_hold))  # NaN only when both are rod-limited
@@ -762,7 +763,8 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
                                         peak_pressure_pa(per_key[k][2], d_need, cyl.rod_m, rule) / p_held) for k in keys])]
         sized_by = "driving" if math.isnan(d_hold) or (not math.isnan(d_drive) and d_drive >= d_hold) else "held"
         push_all = float(np.max(np.maximum(f_all, 0.0)))  # any compression loads the rod, braking included
-        p_cr = euler_buckling_load_n(cyl.rod_m, cyl.extended_length_m, design.sizing.rod_elastic_modulus_pa)
+        p_cr = fn.require_finite(euler_buckling_load_n(cyl.rod_m, cyl.extended_length_m, design.sizing.rod_elastic_modulus_pa),
+                                 f"{j} rod buckling load [N]", f"cylinders.{j}.rod_mm")
         buckling = p_cr / push_all if push_all > 0 else float("inf")
         if buckling < design.sizing.buckling_safety_factor:
             flags.append(_flag("buckling", f"the {j} rod's Euler buckling factor is {buckling:.2f}, below the "
@@ -826,7 +828,7 @@ def size_design(design: Design, cycle_time_s: float | None = None, area_rule: st
                             "catalogue_port_diameter_mm": d_port * 1e3,
                             "catalogue_port_diameter_in": inches("ports.csv", design.sizing.port_catalogue, d_port),
                             "peak_flow_m3_s": float(np.max(np.abs(q))),
-                            "peak_valve_path_flow_m3_s": float(max(np.max(np.abs(q)), np.max(q_ret))),
+                            "peak_valve_path_flow_m3_s": fn.peak(np.concatenate([np.abs(q), q_ret]), f"{j} valve path flow [m3/s]"),
                             **holding_row})
         if holding_row["peak_overrunning_force_N"] > 0.0:
             flags.append(_flag("load-holding", holding_message(j, holding_row), j))

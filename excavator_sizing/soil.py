@@ -24,6 +24,8 @@ import math
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from . import finite as fn
+
 __all__ = [
     "STANDARD_GRAVITY_M_S2",
     "DEFAULT_SLIP_BOUNDS_RAD",
@@ -545,6 +547,8 @@ def soil_factors(design):
                                                                 s.rake_angle_rad, s.soil_tool_friction_rad)
     except ValueError:
         out["alpha_reproducing_thesis_rad"] = float("nan")
+    fn.require_finite(out["force_N"], "digging force [N]",
+                      "soil.critical_force_kn" if s.model == "critical-force" else "soil.swept_volume_m3")
     return out
 
 
@@ -562,8 +566,9 @@ def design_tip_force(design, q, qd, force_n=None):
     force = soil_factors(design)["force_N"] if force_n is None else force_n
     v = np.einsum("nij,nj->ni", tip_jacobian(design, q), qd)
     s = design.soil
-    return resistive_tip_force(s.direction, force, s.soil_tool_friction_rad, s.edge_angle_rad, q.sum(axis=1), v,
-                               s.engagement_speed_m_s)
+    return fn.require_finite(resistive_tip_force(s.direction, force, s.soil_tool_friction_rad, s.edge_angle_rad,
+                                                 q.sum(axis=1), v, s.engagement_speed_m_s),
+                             "soil force at the bucket tip [N] (Eqs 3.39-3.47)")
 
 
 def n_factor_curve(design, n=177, bounds_rad=(np.deg2rad(1.0), np.deg2rad(89.0))):
