@@ -262,7 +262,8 @@ def test_minimum_cycle_time_bounds(design, cat_bores):
     assert sz.minimum_cycle_time_s(model, p20, "hydraulic") == pytest.approx(20.0, rel=1e-12)
     # an engine too small for even an hour-long cycle: a verdict (infinity), not an input error
     assert sz.minimum_cycle_time_s(model, 1e-3, "mechanical") == float("inf")
-    res = sz.size_design(load_design(overrides=["engine.rated_power_hp=0.000001"]))
+    res = sz.size_design(load_design(overrides=["engine.rated_power_hp=0.000001",
+                                                'design.allow_out_of_range=["engine.rated_power_hp"]']))
     assert all(row["minimum_cycle_time_s"] == float("inf") for row in res.power)
     assert any(f["kind"] == "engine-power" and "no cycle" in f["message"] for f in res.flags)
     json.dumps(res.to_dict(), allow_nan=False)

@@ -57,6 +57,9 @@ CATALOGUES = ROOT / "data" / "catalogues"
 RAW = tomllib.loads(REFERENCE_DESIGN.read_text(encoding="utf-8"))
 EPS = np.finfo(float).eps
 
+#: beyond the plausible engine range on purpose (design.allow_out_of_range)
+ALLOW_ENGINE = 'design.allow_out_of_range=["engine.rated_power_hp"]'
+
 
 # --------------------------------------------------------------------------------------------
 # independent references
@@ -792,7 +795,7 @@ def _check_rows_consistent(chk):
 
 
 def test_check_design_passes_a_generous_design_with_values_i_recompute():
-    design = load_design(overrides=["engine.rated_power_hp=1000", *BIG])
+    design = load_design(overrides=["engine.rated_power_hp=1000", ALLOW_ENGINE, *BIG])
     chk = sz.check_design(design)
     _check_rows_consistent(chk)
     assert chk.passed and chk.failed == []
@@ -888,7 +891,8 @@ def test_check_design_on_the_reference_design(design, motions):
 # designs that cannot be sized
 # --------------------------------------------------------------------------------------------
 def test_supply_pressure_too_low_for_any_catalogue_bore_is_a_clear_sizing_error(envelope_forces):
-    design = load_design(overrides=["pump.supply_pressure_mpa=0.5", "pump.max_pressure_mpa=17"])
+    design = load_design(overrides=["pump.supply_pressure_mpa=0.5", "pump.max_pressure_mpa=17",
+                                     'design.allow_out_of_range=["pump.supply_pressure_mpa"]'])
     with pytest.raises(sz.SizingError) as info:
         sz.size_design(design)
     err = info.value
@@ -905,7 +909,7 @@ def test_supply_pressure_too_low_for_any_catalogue_bore_is_a_clear_sizing_error(
 
 def test_engine_too_small_for_any_cycle_time_is_a_verdict_not_an_error():
     """A design that runs but cannot meet its engine at any cycle is sized and flagged (check exits 1), not refused."""
-    res = sz.size_design(load_design(overrides=["engine.rated_power_hp=0.0001"]))
+    res = sz.size_design(load_design(overrides=["engine.rated_power_hp=0.0001", ALLOW_ENGINE]))
     assert all(math.isinf(row["minimum_cycle_time_s"]) for row in res.power)
     # one flag, for the basis the verdict gates on (the other basis is reported, not flagged)
     flags = [f for f in res.flags if f["kind"] == "engine-power"]
