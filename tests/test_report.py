@@ -278,39 +278,176 @@ def test_design_without_machine_table_leaves_the_spec_sheet_out(tmp_path, design
 # ----------------------------------------------------------------------------- committed report
 
 
-def _compare_csv(committed: Path, fresh: Path):
-    """Same columns, shape and text; numbers within one unit of the last digit written (rtol 2e-8 for
-    the 9-digit tables; 1e-4 of the column's largest magnitude in the sampled files, written at 5
-    digits of it: platform round-off can flip the last digit), except the coupled simulation, an adaptive stiff ODE solve (rtol 1e-6) whose step
-    sequence amplifies round-off: there 1e-5 of each column's range."""
+#: Golden-value tolerances, per file and column (first match wins): (file pattern, column regex, rtol, atol as a
+#: fraction of the committed column's largest |value|, why). The committed report is what the code wrote on
+#: the development machine; a fresh report may differ by floating-point round-off, which can flip the last
+#: digit written (tables carry 9 significant digits, formatting.SIGNIFICANT_DIGITS; sampled files 5 digits of
+#: each column's largest magnitude, formatting.SAMPLE_DIGITS), and more where a solver's step sequence or an
+#: optimiser's flat minimum amplifies round-off.
+GOLDEN_TOLERANCES = (
+    ("simulation.csv", r".*", 0.0, 1e-4 + 1e-12,
+     "adaptive stiff ODE solve (Radau, rtol 1e-6): round-off changes the accepted steps, moving a value by "
+     "about 10 x rtol of its column's range, below the written resolution (5 digits of the column's "
+     "largest value, 1e-4 of it); one unit of that last digit may flip"),
+    ("timeseries/*", r".*", 0.0, 1e-4 + 1e-12,
+     "closed-form kinematics, the recursive dynamics (Eqs 6.16-6.18) and the flows on the planned samples "
+     "(round-off near 1e-15), written at 5 digits of the column's largest value: one unit of the last digit "
+     "(1e-4 of it) may flip at a rounding boundary"),
+    ("soil.csv", r".*", 0.0, 1e-4 + 1e-12,
+     "closed forms (Eqs 3.35-3.37) on a fixed grid, written at 5 digits of the column's largest value"),
+    ("*", r".*", 2e-8, 1e-12,
+     "peaks (np.max), closed forms and brentq roots (bores: xtol 1e-15 m; cycle times: xtol 1e-12 s) written at "
+     "9 significant digits: a round-off flip of the 9th digit is up to 1e-8 relative, 2e-8 with the rounding "
+     "of the committed value; 1e-12 absolute where a value is 0"),
+)
+#: thesis_comparison.csv rows (by quantity prefix) whose tool value comes from a solver, not a closed form
+GOLDEN_ROWS = (
+    ("slip angle beta", 0.0, 1e-6, "bounded minimize_scalar (xatol 1e-10 rad): at a flat minimum round-off "
+     "delta in N_w moves beta by sqrt(delta / N_w''), about 1e-8 rad; 1e-6 of the value in degrees"),
+    ("unloaded arm cylinder response", 0.0, 1e-3, "the time the simulated piston speed settles within 5 %: an "
+     "ODE result (rtol 1e-6) read off a threshold crossing; 1e-3 of the value"),
+)
+
+
+def _tolerance(name: str, column: str):
+    import fnmatch
+    import re
+
+    for pattern, regex, rtol, atol, _why in GOLDEN_TOLERANCES:
+        if fnmatch.fnmatch(name, pattern) and re.search(regex, column):
+            return rtol, atol
+    raise AssertionError(f"no tolerance for {name}:{column}")  # unreachable: the last entry matches all
+
+
+def _compare_csv(committed: Path, fresh: Path, name: str):
+    """Same columns, shape and text; every number within the tolerance of its column (GOLDEN_TOLERANCES)."""
     a = pd.read_csv(committed)
     b = pd.read_csv(fresh)
-    ode = committed.name == "simulation.csv"
-    sampled = committed.parent.name == "timeseries" or committed.name == "soil.csv"
-    assert list(a.columns) == list(b.columns), f"{committed.name}: columns changed"
-    assert a.shape == b.shape, f"{committed.name}: shape {a.shape} -> {b.shape}"
+    assert list(a.columns) == list(b.columns), f"{name}: columns changed"
+    assert a.shape == b.shape, f"{name}: shape {a.shape} -> {b.shape}"
+    row_tol = {}
+    if name == "thesis_comparison.csv":
+        for i, q in enumerate(a["quantity"].astype(str)):
+            for prefix, rtol, frac, _why in GOLDEN_ROWS:
+                if q.startswith(prefix):
+                    row_tol[i] = (rtol, frac)
     for c in a.columns:
         x, y = a[c], b[c]
         numeric = pd.api.types.is_numeric_dtype
         if numeric(x) and numeric(y) and not pd.api.types.is_bool_dtype(x):
             xa, ya = x.to_numpy(float), y.to_numpy(float)
-            scale = float(np.nanmax(np.abs(xa))) if xa.size and np.isfinite(xa).any() else 0.0
-            rtol, atol = (0.0, 1e-5 * scale + 1e-12) if ode else (0.0, 1e-4 * scale) if sampled else (2e-8, 1e-12)
-            np.testing.assert_allclose(xa, ya, rtol=rtol, atol=atol, equal_nan=True, err_msg=f"{committed.name}:{c}")
+            assert np.array_equal(np.isfinite(xa), np.isfinite(ya)), f"{name}:{c}: which cells are empty changed"
+            rtol, frac = _tolerance(name, c)
+            scale = float(np.max(np.abs(xa[np.isfinite(xa)]), initial=0.0))
+            for i in range(len(xa)):
+                r, f = row_tol.get(i, (rtol, frac))
+                if f != frac or r != rtol:  # a solver row: its own value is the scale
+                    atol = f * abs(xa[i])
+                else:
+                    atol = f * scale
+                if np.isfinite(xa[i]):
+                    assert abs(xa[i] - ya[i]) <= atol + r * abs(xa[i]), (
+                        f"{name}:{c} row {i}: committed {xa[i]!r}, now {ya[i]!r} (rtol {r:g}, atol {atol:g})")
         else:
-            assert x.fillna("").astype(str).tolist() == y.fillna("").astype(str).tolist(), f"{committed.name}:{c}"
+            assert x.fillna("").astype(str).tolist() == y.fillna("").astype(str).tolist(), f"{name}:{c}"
+
+
+#: summary.json: (path regex, rtol, atol, why); paths are dotted, list items by index. Not listed: exact.
+SUMMARY_TOLERANCES = (
+    (r"^simulation\.facts\.(n_rhs_evaluations|n_jacobian_evaluations|n_lu_decompositions)$", 0.05, 0.0,
+     "solver work counts: a step the controller accepts or rejects on round-off changes them by a few"),
+    (r"^simulation\.", 1e-5, 1e-5 * 5.0,
+     "ODE results (rtol 1e-6) and event times located on its dense output: 10 x rtol, and 10 x rtol of the "
+     "5 s run for times"),
+    (r"(^|\.)(beta_rad|tool|relative_difference|relative_difference_percent)$", 1e-6, 1e-9,
+     "as the thesis_comparison.csv rows (the optimiser's slip angle among them)"),
+    (r".*", 2e-8, 1e-12, "as the 9-digit tables: round-off, and the rounding of a written value"),
+)
+
+
+def _summary_tolerance(path: str):
+    import re
+
+    for regex, rtol, atol, _why in SUMMARY_TOLERANCES:
+        if re.search(regex, path):
+            return rtol, atol
+    raise AssertionError(path)  # unreachable
+
+
+def _compare_json(a, b, path=""):
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and list(a) == list(b), f"summary.json {path}: keys {list(a)} -> {list(b) if isinstance(b, dict) else b}"
+        for k in a:
+            _compare_json(a[k], b[k], f"{path}.{k}" if path else k)
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), f"summary.json {path}: length changed"
+        for i, (x, y) in enumerate(zip(a, b)):
+            _compare_json(x, y, f"{path}.{i}")
+    elif isinstance(a, (int, float)) and not isinstance(a, bool):
+        assert isinstance(b, (int, float)) and not isinstance(b, bool), f"summary.json {path}: {a!r} -> {b!r}"
+        rtol, atol = _summary_tolerance(path)
+        assert abs(a - b) <= atol + rtol * abs(a), f"summary.json {path}: committed {a!r}, now {b!r} (rtol {rtol:g})"
+    else:
+        assert a == b, f"summary.json {path}: committed {a!r}, now {b!r}"
 
 
 def test_committed_report_matches_the_code(generated):
-    """reports/jkuat-backhoe is what `excavator-size report` writes now (regenerate it if this fails)."""
+    """reports/jkuat-backhoe holds the golden values: what `excavator-size report` writes now, value by value.
+
+    Regenerate it on purpose (README, "The report folder"): `excavator-size report` in the repository root.
+    """
     assert COMMITTED.is_dir(), "reports/jkuat-backhoe is missing: run `excavator-size report` in the repository"
     committed = {p.relative_to(COMMITTED).as_posix() for p in COMMITTED.rglob("*.csv")}
     fresh = {p.relative_to(generated).as_posix() for p in generated.rglob("*.csv")}
     assert committed == fresh, "the committed report's CSV files differ from the fresh report's"
     for name in sorted(fresh):
-        _compare_csv(COMMITTED / name, generated / name)
+        _compare_csv(COMMITTED / name, generated / name, name)
     assert {p.name for p in (COMMITTED / "plots").glob("*.png")} == {p.name for p in (generated / "plots").glob("*.png")}
     assert (COMMITTED / report.MARKER).is_file()
+
+
+def test_committed_summary_matches_value_by_value(generated):
+    """summary.json of the committed report against a fresh one, every number within SUMMARY_TOLERANCES."""
+    a = json.loads((COMMITTED / "summary.json").read_text(encoding="utf-8"))
+    b = json.loads((generated / "summary.json").read_text(encoding="utf-8"))
+    _compare_json(a, b)
+
+
+def test_golden_comparison_catches_a_change_beyond_its_tolerance(tmp_path, generated):
+    """The comparison can fail: a sampled value moved by 3 units of its last written digit, a 9-digit table value
+    moved by 1e-7, a changed number or text in summary.json; and it passes a move within the written resolution."""
+    name = "timeseries/free-ERR.csv"
+    df = pd.read_csv(generated / name)
+    column = "boom_torque_Nm" if "boom_torque_Nm" in df.columns else df.select_dtypes("number").columns[1]
+    unit = float(np.max(np.abs(df[column]))) * 1e-4  # one unit of the 5th digit of the column's largest value
+    for delta, fails in ((3 * unit, True), (0.5 * unit, False)):
+        moved = df.copy()
+        moved.loc[len(df) // 2, column] += delta
+        (tmp_path / "a.csv").write_text(moved.to_csv(index=False))
+        if fails:
+            with pytest.raises(AssertionError, match=column):
+                _compare_csv(generated / name, tmp_path / "a.csv", name)
+        else:
+            _compare_csv(generated / name, tmp_path / "a.csv", name)
+    table = pd.read_csv(generated / "sizing.csv")
+    for factor, fails in ((1 + 1e-7, True), (1 + 1e-9, False)):
+        moved = table.copy()
+        moved.loc[0, "optimal_bore_mm"] *= factor
+        (tmp_path / "s.csv").write_text(moved.to_csv(index=False))
+        if fails:
+            with pytest.raises(AssertionError, match="optimal_bore_mm"):
+                _compare_csv(generated / "sizing.csv", tmp_path / "s.csv", "sizing.csv")
+        else:
+            _compare_csv(generated / "sizing.csv", tmp_path / "s.csv", "sizing.csv")
+    summary = json.loads((generated / "summary.json").read_text(encoding="utf-8"))
+    bumped = json.loads(json.dumps(summary))
+    bumped["cycle_time_s"] = summary["cycle_time_s"] * (1 + 1e-6)
+    with pytest.raises(AssertionError, match="cycle_time_s"):
+        _compare_json(summary, bumped)
+    bumped = json.loads(json.dumps(summary))
+    bumped["verdict"] = "pass" if summary["verdict"] == "fail" else "fail"
+    with pytest.raises(AssertionError, match="verdict"):
+        _compare_json(summary, bumped)
 
 
 # ----------------------------------------------------------------------------- atomic writing
