@@ -268,10 +268,10 @@ _COMMAND: dict[str, tuple] = {
 }
 #: Plausible ranges of the numeric keys, beside their specs above (checked after conversion to SI, as in the
 #: design file: ``design.number``); none is overridable (a scenario describes a run, not a machine).
+#: ``scenario.output_step_s`` has none: the output-sample bound (:func:`check_output_grid`) is its limit.
 _TIME = ((0.0, 600.0), "a valve command within a 10 min run (the simulation's cost grows with time)")
 _PLAUSIBLE: dict[str, tuple[tuple[float, float], str]] = {
     "scenario.t_end_s": ((0.001, 600.0), "a 1 ms transient to a 10 min run (the simulation's cost grows with time)"),
-    "scenario.output_step_s": ((1e-5, 1.0), "10 us resolves the fastest valve and chamber transients"),
     "supply.compensator_band_mpa": ((0.01, 10.0), "compensator bands of real pumps (a few tenths of a MPa)"),
     "supply.hose_volume_l": ((0.01, 100.0), "a short hose to the pipes of a mid-size machine"),
     "initial.nudge_mm": ((0.0, 50.0), "inside the stroke of the shortest cylinder"),

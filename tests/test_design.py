@@ -847,7 +847,7 @@ def test_scenario_keys_have_ranges_and_the_output_grid_is_bounded():
          ">= 0.01"),
         ({**raw(), "supply": {"model": "compensated", "compensator_band_mpa": 50.0}}, "supply.compensator_band_mpa",
          "0.01 to 10 MPa"),
-        (raw(output_step_s=1e-9), "scenario.output_step_s", "1e-05 to 1 s"),
+        (raw(output_step_s=1e-9), "scenario.output_step_s", "output samples"),
         (raw(output_step_s=2.0), "scenario.output_step_s", "<= 1"),
         ({**raw(), "solver": {"rtol": 1e-15}}, "solver.rtol", ">= 1e-10"),
         (raw(t_end_s=int("1" + "0" * 400)), "scenario.t_end_s", "digits"),

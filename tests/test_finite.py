@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from excavator_sizing import check as ck
 from excavator_sizing import cli
 from excavator_sizing import finite as fn
 from excavator_sizing import sizing as sz
@@ -80,27 +81,27 @@ def test_peak_pressure_refuses_a_nan_force_instead_of_dropping_it():
 def test_check_design_never_turns_a_nan_force_into_a_verdict(monkeypatch):
     """A NaN digging force (an overflow upstream) must raise, not print 'ok ... 0.771 MPa'."""
     design = load_design()
-    real = sz.soil_factors
+    real = ck.soil_factors
 
     def nan_force(d):
         out = dict(real(d))
         out["force_N"] = NAN
         return out
 
-    monkeypatch.setattr(sz, "soil_factors", nan_force)
+    monkeypatch.setattr(ck, "soil_factors", nan_force)
     with np.errstate(invalid="ignore"):  # the library path alone, without the CLI's strict mode
         with pytest.raises(fn.NonFiniteError):
             sz.check_design(design)
 
 
 def test_limit_rows_infinite_demand_is_a_failure_nan_is_an_error():
-    row = sz._limit("x_valve_port", "x valve port area", INF, 7e-5, "mm2", scale=1e6)
+    row = ck.limit_row("x_valve_port", "x valve port area", INF, 7e-5, "mm2", scale=1e6)
     assert row["passed"] is False and row["value"] is None
     with pytest.raises(fn.NonFiniteError):
-        sz._limit("x_valve_port", "x valve port area", NAN, 7e-5, "mm2", scale=1e6)
+        ck.limit_row("x_valve_port", "x valve port area", NAN, 7e-5, "mm2", scale=1e6)
     with pytest.raises(fn.NonFiniteError):
-        sz._limit("engine_power", "engine power", 1e4, INF, "kW", scale=1e-3)
-    big = sz._limit("boom_cylinder_pressure", "boom cylinder pressure", 1e300, 14.5e6, "MPa", scale=1e-6)
+        ck.limit_row("engine_power", "engine power", 1e4, INF, "kW", scale=1e-3)
+    big = ck.limit_row("boom_cylinder_pressure", "boom cylinder pressure", 1e300, 14.5e6, "MPa", scale=1e-6)
     assert len(big["message"]) < 200 and "e+" in big["message"]  # no margin with 300 digits
 
 

@@ -65,8 +65,10 @@ def test_design_imports_no_module_of_the_package_above_it():
 def test_kinematics_imports_design_only_and_validation_sits_above():
     assert {name for name, _ in _package_imports("kinematics")} == {"design"}
     # the soil law needs the tip's velocity (dynamics.tip_jacobian, r13-r18): a physics module below validation
-    assert {name for name, _ in _package_imports("soil")} <= {"design", "dynamics"}
-    assert {name for name, _ in _package_imports("dynamics")} <= {"design"}
+    # finite (the NaN-propagating peaks and guards) is a leaf beside design: it imports design alone
+    assert {name for name, _ in _package_imports("finite")} == {"design"}
+    assert {name for name, _ in _package_imports("soil")} <= {"design", "dynamics", "finite"}
+    assert {name for name, _ in _package_imports("dynamics")} <= {"design", "finite"}
     assert {name for name, _ in _package_imports("validation")} == {"design", "kinematics", "soil"}
 
 
