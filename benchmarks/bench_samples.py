@@ -33,9 +33,29 @@ print(json.dumps({"n": n, "seconds": dt, "extra_bytes": max(peak - base, 0)}))
 """
 
 
-def measure(n: int) -> dict:
+def measure_one(n: int) -> dict:
     out = subprocess.run([sys.executable, "-c", CHILD, str(n)], capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
+
+
+def slopes(counts) -> tuple[list[dict], float, float]:
+    """The measurements at ``counts`` and the per-sample slopes (bytes, seconds) between the extremes."""
+    rows = [measure_one(n) for n in sorted(counts)]
+    lo, hi = rows[0], rows[-1]
+    dn = hi["n"] - lo["n"]
+    return rows, (hi["extra_bytes"] - lo["extra_bytes"]) / dn, (hi["seconds"] - lo["seconds"]) / dn
+
+
+def measure(quick: bool = False) -> list[dict]:
+    """Rows for benchmarks/run_all.py: the measured cost per sample against the constants that bound
+    ``duty.samples`` (ratio near 1: the bound still says what a run costs)."""
+    from excavator_sizing import design
+
+    _, bps, sps = slopes((1001, 10001) if quick else (1001, 20001, 50001))
+    return [{"quantity": "size_design peak memory per duty sample [kB]", "tool": bps / 1e3,
+             "baseline": design.SAMPLE_BYTES / 1e3, "baseline_is": "design.SAMPLE_BYTES (the bound's constant)"},
+            {"quantity": "size_design time per duty sample [ms]", "tool": sps * 1e3,
+             "baseline": design.SAMPLE_SECONDS * 1e3, "baseline_is": "design.SAMPLE_SECONDS (the cost note's constant)"}]
 
 
 def main() -> None:
@@ -44,14 +64,10 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, nargs="+", default=[1001, 20001, 50001])
     args = ap.parse_args()
-    rows = [measure(n) for n in sorted(args.samples)]
+    rows, bps, sps = slopes(args.samples)
     print(f"{'samples':>9} {'time [s]':>9} {'extra peak RSS [MB]':>20}")
     for r in rows:
         print(f"{r['n']:>9} {r['seconds']:>9.2f} {r['extra_bytes'] / 1e6:>20.0f}")
-    lo, hi = rows[0], rows[-1]
-    dn = hi["n"] - lo["n"]
-    bps = (hi["extra_bytes"] - lo["extra_bytes"]) / dn
-    sps = (hi["seconds"] - lo["seconds"]) / dn
     print(f"\nper sample: {bps / 1e3:.1f} kB (design.SAMPLE_BYTES = {design.SAMPLE_BYTES / 1e3:.1f} kB), "
           f"{sps * 1e3:.3f} ms (design.SAMPLE_SECONDS = {design.SAMPLE_SECONDS * 1e3:.3f} ms)")
     print(f"bound design.MAX_SAMPLES = {design.MAX_SAMPLES}: about {design.MAX_SAMPLES * bps / 1e9:.2f} GB and "

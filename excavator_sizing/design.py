@@ -288,10 +288,10 @@ REQUIRED = object()
 
 
 #: Work bound of duty.samples, from the measured cost of ``excavator-size size`` (benchmarks/bench_samples.py,
-#: 2-core shared machine): about 9.5 kB of peak memory and 0.13 ms per sample over the sized cases (8 free-space
-#: and the digging cases, ~40 columns of float64 each, plus the bore search). 100 000 samples: ~1 GB, ~15 s.
-SAMPLE_BYTES = 9.5e3
-SAMPLE_SECONDS = 1.3e-4
+#: 2-core shared machine): about 11.6 kB of peak memory and 0.05 ms per sample over the sized cases (8 free-space
+#: and the digging cases at both bores sets, ~50 columns of float64 each). 100 000 samples: ~1.2 GB, ~5 s.
+SAMPLE_BYTES = 11.6e3
+SAMPLE_SECONDS = 5.0e-5
 MAX_SAMPLES = 100_000
 #: above this many samples a command says what the run will cost before it starts
 ANNOUNCE_SAMPLES = 20_000
