@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import math
 from dataclasses import dataclass, field
+from collections import OrderedDict
 from functools import lru_cache
 
 import numpy as np
@@ -344,12 +345,41 @@ def case_motion(design: Design, case: str, load: str, cycle_time_s: float | None
     """
     t_cycle = design.duty.cycle_time_s if cycle_time_s is None else float(cycle_time_s)
     start, end = case_endpoints(design, case)
-    time, q, qd, qdd = plan(start, end, t_cycle, n=design.duty.samples if n is None else n,
-                            profile=design.duty.profile if profile is None else profile)
+    n = design.duty.samples if n is None else n
+    profile = design.duty.profile if profile is None else profile
+    time, q, qd, qdd = plan(start, end, t_cycle, n=n, profile=profile)
     tip = _tip_force(design, q, qd, load, soil_force_n)
     tau = joint_torques(design, q, qd, qdd, tip)
-    return CaseMotion(case.upper(), load, t_cycle, time, q, qd, qdd, tip, tau,
-                      cylinder_lengths(design, q), cylinder_jacobians(design, q))
+    length, jacobian = _cylinder_kinematics(design, q, (start.tobytes(), end.tobytes(), int(n), profile))
+    return CaseMotion(case.upper(), load, t_cycle, time, q, qd, qdd, tip, tau, length, jacobian)
+
+
+#: cylinder lengths and Jacobians of the planned poses, by (geometry, start, end, samples, profile)
+_KINEMATICS: OrderedDict = OrderedDict()
+_KINEMATICS_MAX_FLOATS = 4_000_000  # about 32 MB of cached arrays
+
+
+def _cylinder_kinematics(design: Design, q, trajectory_key):
+    """Cylinder lengths and Jacobians (Eqs 5.5-5.23) of the poses ``q``, reused across cycle times.
+
+    The poses of a time-scaled profile depend on its end points, samples and profile only, not on
+    the cycle time (:func:`trajectory.plan` evaluates it on the exact grid i / (n - 1)), and the
+    kinematics on the pins, links and linkage only: a cycle-time, pressure or bore study reuses
+    them bit for bit. Returned arrays are read-only.
+    """
+    key = (design.links, design.linkage, tuple((c.barrel_pin, c.rod_pin) for c in design.cylinders),
+           design.joints, design.ranges_rad, trajectory_key)
+    hit = _KINEMATICS.get(key)
+    if hit is not None:
+        _KINEMATICS.move_to_end(key)
+        return hit
+    length, jacobian = cylinder_lengths(design, q), cylinder_jacobians(design, q)
+    length.setflags(write=False)
+    jacobian.setflags(write=False)
+    _KINEMATICS[key] = (length, jacobian)
+    while sum(a.size + b.size for a, b in _KINEMATICS.values()) > _KINEMATICS_MAX_FLOATS and len(_KINEMATICS) > 1:
+        _KINEMATICS.popitem(last=False)
+    return length, jacobian
 
 
 def design_bores(design: Design) -> np.ndarray:

@@ -57,17 +57,23 @@ def _check_cycle_time(cycle_time_s):
     return cycle_time_s
 
 
-def _prepare(start, end, cycle_time_s, time_s):
+def _prepare(start, end, cycle_time_s, time_s, normalised=None):
     """Validate and broadcast inputs.
 
     Returns start, delta = end - start (both shape ``S``), the cycle time [s], the time t [s]
     reshaped to ``time.shape + (1,) * len(S)`` and the normalised time s = t / T (same shape).
+    ``normalised`` gives s directly (:func:`plan` passes the exact grid i / (n - 1), so the poses
+    of a time-scaled profile do not change, to the last bit, with the cycle time).
     """
     cycle_time_s = _check_cycle_time(cycle_time_s)
     start, end = np.broadcast_arrays(np.asarray(start, dtype=float), np.asarray(end, dtype=float))
     time_s = np.asarray(time_s, dtype=float)
     t = time_s.reshape(time_s.shape + (1,) * start.ndim)
-    s = t / cycle_time_s
+    if normalised is None:
+        s = t / cycle_time_s
+    else:
+        u = np.asarray(normalised, dtype=float)
+        s = u.reshape(u.shape + (1,) * start.ndim)
     return start, end - start, cycle_time_s, t, s
 
 
@@ -119,7 +125,7 @@ def quintic_coefficients(start, end, cycle_time_s):
     )
 
 
-def quintic(start, end, cycle_time_s, time_s):
+def quintic(start, end, cycle_time_s, time_s, normalised=None):
     """Quintic polynomial point-to-point trajectory.
 
     Implements Eqs 6.13-6.15 (from Eq 6.1 with the boundary conditions 6.2-6.7 and the
@@ -146,7 +152,7 @@ def quintic(start, end, cycle_time_s, time_s):
     qdd : numpy.ndarray
         Joint accelerations [rad/s^2], shape ``N + S``.
     """
-    start, delta, cycle_time_s, _, s = _prepare(start, end, cycle_time_s, time_s)
+    start, delta, cycle_time_s, _, s = _prepare(start, end, cycle_time_s, time_s, normalised)
     s2 = s * s
     s3 = s2 * s
     q = start + delta * (s3 * (10.0 + s * (-15.0 + 6.0 * s)))                    # (6.13)
@@ -155,7 +161,7 @@ def quintic(start, end, cycle_time_s, time_s):
     return _hold(start, delta, s, q, qd, qdd)
 
 
-def cubic(start, end, cycle_time_s, time_s):
+def cubic(start, end, cycle_time_s, time_s, normalised=None):
     """Cubic polynomial point-to-point trajectory with zero end velocities.
 
     q = x_min + d (3 s^2 - 2 s^3), s = t / T, d = x_max - x_min. Satisfies Eqs 6.2-6.5 but
@@ -179,7 +185,7 @@ def cubic(start, end, cycle_time_s, time_s):
         Joint positions [rad], velocities [rad/s] and accelerations [rad/s^2],
         each of shape ``N + S``.
     """
-    start, delta, cycle_time_s, _, s = _prepare(start, end, cycle_time_s, time_s)
+    start, delta, cycle_time_s, _, s = _prepare(start, end, cycle_time_s, time_s, normalised)
     q = start + delta * (s * s * (3.0 - 2.0 * s))
     qd = (delta / cycle_time_s) * (6.0 * s * (1.0 - s))
     qdd = (delta / cycle_time_s**2) * (6.0 - 12.0 * s)
@@ -327,9 +333,9 @@ def plan(start, end, cycle_time_s, n=DEFAULT_N_SAMPLES, profile="quintic", blend
     elif blend_time_s is not None:
         raise ValueError(f"blend_time_s only applies to profile 'trapezoidal', not {profile!r}")
     elif profile == "quintic":
-        q, qd, qdd = quintic(start, end, cycle_time_s, time_s)
+        q, qd, qdd = quintic(start, end, cycle_time_s, time_s, np.linspace(0.0, 1.0, int(n)))
     else:
-        q, qd, qdd = cubic(start, end, cycle_time_s, time_s)
+        q, qd, qdd = cubic(start, end, cycle_time_s, time_s, np.linspace(0.0, 1.0, int(n)))
     return time_s, q, qd, qdd
 
 

@@ -1182,3 +1182,24 @@ def test_parallel_cylinders_split_the_force_and_add_their_flows():
     assert r2.cylinders[0]["optimal_bore_driving_mm"] == pytest.approx(r1.cylinders[0]["optimal_bore_driving_mm"] / math.sqrt(2),
                                                                        rel=1e-12)
     assert r2.cylinders[1]["optimal_bore_mm"] == r1.cylinders[1]["optimal_bore_mm"]
+
+
+def test_cylinder_kinematics_are_reused_across_cycle_times_bit_for_bit():
+    """The cached lengths and Jacobians of a case equal a fresh computation on the same poses exactly, at any
+    cycle time (the poses do not depend on it), and a pin change is never served from the cache."""
+    design = load_design()
+    sz._KINEMATICS.clear()
+    a = sz.case_motion(design, "ERR", "free", 10.0)
+    b = sz.case_motion(design, "ERR", "free", 13.7)  # served from the cache
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(b.length_m, cylinder_lengths(design, b.q))
+    np.testing.assert_array_equal(b.jacobian_m_per_rad, cylinder_jacobians(design, b.q))
+    assert not b.length_m.flags.writeable
+    moved = load_design(overrides=["cylinders.boom.barrel_pin.x_mm=80.0"])
+    c = sz.case_motion(moved, "ERR", "free", 13.7)
+    np.testing.assert_array_equal(c.length_m, cylinder_lengths(moved, c.q))
+    assert not np.array_equal(c.length_m[:, 0], b.length_m[:, 0])
+    # check on a cold cache and a warm one: the same verdict, number for number
+    warm = sz.check_design(design, cycle_time_s=13.7).to_dict()
+    sz._KINEMATICS.clear()
+    assert sz.check_design(design, cycle_time_s=13.7).to_dict() == warm

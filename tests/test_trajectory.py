@@ -236,8 +236,20 @@ def test_plan_grid_and_consistency(profile):
     np.testing.assert_array_equal(time_s, np.linspace(0.0, CYCLE_S, 11))
     assert q.shape == qd.shape == qdd.shape == (11, 3)
     expected = PROFILE_FUNCTIONS[profile](START, END, CYCLE_S, time_s)
-    for got, want in zip((q, qd, qdd), expected):
-        np.testing.assert_array_equal(got, want)
+    for got, want in zip((q, qd, qdd), expected):  # plan evaluates on the exact grid i / (n - 1): round-off apart
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-14 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("profile", ["quintic", "cubic"])
+def test_plan_poses_do_not_depend_on_the_cycle_time_to_the_last_bit(profile):
+    """A time-scaled profile visits the same poses whatever its duration: plan evaluates it on the exact
+    normalised grid i / (n - 1), so q is bitwise equal for any T, and qd, qdd scale as 1 / T and 1 / T^2."""
+    _, q1, qd1, qdd1 = tr.plan(START, END, 1.0, n=101, profile=profile)
+    for t in (0.3, 7.0, 12.7, 18.078):
+        _, q, qd, qdd = tr.plan(START, END, t, n=101, profile=profile)
+        np.testing.assert_array_equal(q, q1)
+        np.testing.assert_allclose(qd * t, qd1, rtol=1e-14, atol=1e-14 * np.abs(qd1).max())
+        np.testing.assert_allclose(qdd * t * t, qdd1, rtol=1e-13, atol=1e-13 * np.abs(qdd1).max())
 
 
 def test_plan_default_is_quintic():
