@@ -9,7 +9,7 @@ Run:  python benchmarks/bench_explore.py [--quick]
    /dev/null, against the number of points (a flat curve: rows are not kept). The points are made
    cheap with duty.samples = 101 so that the larger studies finish; memory does not depend on the
    cost of a point, only on what is kept per point.
-3. `size_design` wall time per time sample at 1001, 5001, 20001 and 100001 samples.
+3. `size_design` wall time per time sample at 1001, 5001, 20001 and 100000 samples.
 """
 
 from __future__ import annotations
@@ -130,7 +130,7 @@ def measure(quick: bool = False) -> list[dict]:
     t_point = _grid_time_per_point(6 if quick else 20, jobs)
     small, large = (100, 400) if quick else (1000, 4000)
     rss_small, rss_large = _peak_rss_mb(small, jobs), _peak_rss_mb(large, jobs)
-    big = 20001 if quick else 100001
+    big = 20001 if quick else 100000
     per = {}
     for n in (1001, big):
         design = es.load_design(overrides=[f"duty.samples={n}"])
@@ -155,7 +155,7 @@ def main():
     throughput(6 if args.quick else 20, args.jobs)
     reuse_potential()
     memory([100, 300] if args.quick else args.memory_points, args.jobs)
-    sizing_per_sample([1001, 5001] if args.quick else [1001, 5001, 20001, 100001])
+    sizing_per_sample([1001, 5001] if args.quick else [1001, 5001, 20001, 100000])
 
 
 if __name__ == "__main__":

@@ -49,7 +49,7 @@ def measure(quick: bool = False) -> list[dict]:
 
 def main():
     print(f"{'samples':>8} {'size_design [s]':>16} {'us/sample':>10} {'check_design [s]':>17} {'torques only [s]':>17} {'peak mem [MB]':>14}")
-    for n in (201, 1001, 5001, 20001, 100001):
+    for n in (201, 1001, 5001, 20001, 100000):
         design = es.load_design(overrides=[f"duty.samples={n}"])
         sizing.size_design(design)  # warm caches (catalogue files)
         t_size = best_of(lambda: sizing.size_design(design))

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import sizing
 from ..design import JOINTS
 from .data import ReportData
 from .tables import _sim_columns
@@ -277,23 +278,35 @@ def _valve_figure(data, path, load, which, title, series):
     full-open characteristic of the ports; legend outside the panels, beside them."""
     width, legend_w = 10.6, 3.3
     fig, axes = _figure(width, 8.0, 3)
-    fig.subplots_adjust(right=1 - legend_w / width)
+    fig.subplots_adjust(right=1 - legend_w / width, top=0.9)  # room for the two-line title
     margin = data.design.sizing.valve_flow_margin
     ps = data.design.pump.supply_pressure_pa * 1e-6
     featured = data.free_case if load == "free" else data.dig_case
+    model = data.design.sizing.port_model
+    vapour = data.design.fluid.vapour_pressure_pa
     for ax, j, row in zip(axes, JOINTS, data.result.cylinders):
         vc = data.result.valve_curves[j]
         dp_axis = np.asarray(vc["characteristic_drop_pa"]) * 1e-6
-        mine = {case: cols for (ld, case), cols in series.items() if ld == load}
-        for case, cols in mine.items():
+        cyl = getattr(data.design.cylinders, j)
+        bore = cyl.bore_m if which == "design" else row["catalogue_bore_mm"] * 1e-3
+
+        def demand_of(cols, j=j, cyl=cyl, bore=bore):
+            """(|Q| [L/min], drop [MPa]) the port must pass, the samples it meters only (sizing.port_demand)."""
+            q, dp = sizing.port_demand(lambda name: np.asarray(cols[f"{j}_{name}"]), data.design.pump.supply_pressure_pa,
+                                       vapour, bore, cyl.rod_m, cyl.count)[model]
+            q = np.abs(np.asarray(q, float))
+            return np.where(q > 0, q * 6e4, np.nan), np.where(q > 0, np.asarray(dp, float) * 1e-6, np.nan)
+
+        envelope = set(sizing.sized_cases(data.design))  # the cases check and size judge the port on
+        mine = {case: demand_of(cols) for (ld, case), cols in series.items() if ld == load and (ld, case) in envelope}
+        for case, (qq, dd) in mine.items():
             if case != featured:
-                ax.plot(np.abs(cols[f"{j}_flow_m3_s"]) * 6e4, np.asarray(cols[f"{j}_valve_drop_Pa"]) * 1e-6,
-                        lw=0.6, color="C0", alpha=0.3, zorder=1)
-        ax.plot([], [], lw=0.6, color="C0", alpha=0.3, label="demand, the other cases")
-        cols = mine[featured]
-        ax.plot(np.abs(cols[f"{j}_flow_m3_s"]) * 6e4, np.asarray(cols[f"{j}_valve_drop_Pa"]) * 1e-6,
-                lw=1.8, color="C0", zorder=3, label=f"demand, case {featured}")
-        demand = max(float(np.max(np.abs(c[f"{j}_flow_m3_s"]))) for c in mine.values()) * 6e4
+                ax.plot(qq, dd, lw=0.6, color="C0", alpha=0.3, zorder=1)
+        if len(mine) > 1:
+            ax.plot([], [], lw=0.6, color="C0", alpha=0.3, label="demand, the other cases of the envelope")
+        qq, dd = mine[featured]
+        ax.plot(qq, dd, lw=1.8, color="C0", zorder=3, label=f"demand, case {featured}")
+        demand = max(float(np.nanmax(q, initial=0.0)) for q, _ in mine.values())
         if which == "design":
             curve = np.asarray(vc["characteristic_design_m3_s"]) * 6e4
             port = f"design port r = {data.design.valves.port_radius_m*1e3:.2f} mm"
@@ -306,16 +319,17 @@ def _valve_figure(data, path, load, which, title, series):
         ax.plot(curve, dp_axis, color="C3", lw=2.0, zorder=5,
                 label=f"full open, {port}\n(passes {demand:.1f} L/min at {dp_at_peak:.2f} MPa)")
         ax.plot(curve * (1 - margin), dp_axis, color="C3", lw=0.9, ls="--", zorder=5, label=f"{margin*100:g} % margin")
-        low = min(0.0, *(float(np.min(c[f"{j}_valve_drop_Pa"])) * 1e-6 for c in mine.values()))
+        low = min(0.0, *(float(np.nanmin(d, initial=0.0)) for _, d in mine.values()))
         bottom = low - 0.06 * (ps - low)
         ax.axhspan(bottom, 0.0, color="C3", alpha=0.08, lw=0, zorder=0,
                    label="no pressure left for the valve (dp < 0)")
         ax.set_xlim(0, max(1e-9, 1.6 * demand))
         ax.set_ylim(bottom, ps * 1.05)
         ax.set_xlabel(f"{j} valve flow |Q| [L/min]")
-        ax.set_ylabel("valve dp [MPa]")
+        ax.set_ylabel("meter-in edge dp [MPa]" if model == "two-edge" else "valve dp [MPa]")
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False)
-    fig.suptitle(title)
+    fig.suptitle(title + (f"\n{model} port model: the flows the valve meters (driving loads, and overruns it holds "
+                          "without cavitating)"))
     _save(fig, path)
 
 
