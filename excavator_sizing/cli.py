@@ -25,6 +25,9 @@ import click
 
 from . import __version__
 from .design import JOINTS, REFERENCE_DESIGN, DesignError
+from .cli_output import (_cell_csv, _console, _emit, _is_number, _plain, _pretty, _print_table,  # noqa: F401
+                         _rows, _write_csv)
+from .design_text import as_new_design, set_in_text
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 FORMATS = ("table", "csv", "json")
@@ -142,19 +145,6 @@ def _interactive() -> bool:
     return sys.stderr.isatty() and not os.environ.get("EXCAVATOR_SIZE_NO_PROGRESS")
 
 
-def _console(stderr: bool = False):
-    from rich.console import Console
-
-    stream = sys.stderr if stderr else sys.stdout
-    no_color = bool(os.environ.get("NO_COLOR"))
-    width = None
-    if not stream.isatty():  # piped: wide enough not to fold the tables (COLUMNS wins)
-        columns = os.environ.get("COLUMNS", "")
-        width = int(columns) if columns.isdigit() and int(columns) > 20 else 200
-    return Console(file=stream, no_color=no_color, width=width, highlight=False,
-                   soft_wrap=False, emoji=False)
-
-
 def _info(quiet: bool, message: str):
     if not quiet:
         click.echo(message, err=True)
@@ -199,124 +189,6 @@ class _Progress:
 
 def _progress(quiet: bool) -> _Progress:
     return _Progress(enabled=(not quiet) and _interactive())
-
-
-# ----------------------------------------------------------------------------- output helpers
-
-
-def _plain(value):
-    """A JSON/CSV-friendly Python value from numpy scalars, arrays and dataclasses."""
-    import dataclasses
-
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {k: _plain(v) for k, v in dataclasses.asdict(value).items()}
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if hasattr(value, "tolist"):
-        return _plain(value.tolist())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def _rows(rows) -> list[dict]:
-    """Rows (dicts, dataclasses or named tuples) as a list of plain dicts."""
-    out = []
-    for r in rows or ():
-        if isinstance(r, dict):
-            out.append({k: _plain(v) for k, v in r.items()})
-        elif hasattr(r, "_asdict"):
-            out.append({k: _plain(v) for k, v in r._asdict().items()})
-        else:
-            out.append(_plain(r))
-    return out
-
-
-def _cell_csv(v) -> str:
-    """One CSV cell, as the report writes it: 9 significant digits, no float noise (formatting.csv_number)."""
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        from .formatting import csv_number
-
-        return csv_number(v) if math.isfinite(v) else ""
-    return str(v)
-
-
-def _write_csv(rows: list[dict], columns=None, stream=None):
-    import csv
-
-    stream = stream or sys.stdout
-    columns = list(columns or (rows[0].keys() if rows else []))
-    w = csv.writer(stream, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([_cell_csv(r.get(c)) for c in columns])
-
-
-def _pretty(column: str) -> tuple[str, float]:
-    """A table header with its unit, and the factor from the SI column to the shown unit."""
-    from .formatting import pretty_header
-
-    return pretty_header(column)
-
-
-def _column_cells(values, column: str) -> list[str]:
-    """One column of a text table: the shown unit's values in one format (margins in percent)."""
-    from .formatting import format_column, is_percent_header
-
-    _, factor = _pretty(column)
-    scaled = [v * factor if _is_number(v) else v for v in values]
-    return format_column(scaled, percent=is_percent_header(column))
-
-
-def _print_table(rows: list[dict], title: str, columns=None, note: str | None = None, transpose_by: str | None = None):
-    """A rich table; ``transpose_by``: one column per row (named by that key), one row per quantity."""
-    from rich.table import Table
-    from rich.text import Text
-
-    columns = list(columns or (rows[0].keys() if rows else []))
-    table = Table(title=Text(title), title_justify="left", header_style="bold")
-    if transpose_by:
-        table.add_column("quantity")
-        for r in rows:
-            table.add_column(Text(str(r.get(transpose_by))), justify="right")
-        for c in columns:
-            if c == transpose_by:
-                continue
-            header, _ = _pretty(c)
-            cells = _column_cells([r.get(c) for r in rows], c)
-            table.add_row(Text(header), *(Text(x) for x in cells))
-    else:
-        cells = []
-        for c in columns:
-            header, _ = _pretty(c)
-            numeric = any(_is_number(r.get(c)) for r in rows)
-            table.add_column(Text(header), justify="right" if numeric else "left", overflow="fold")
-            cells.append(_column_cells([r.get(c) for r in rows], c))
-        for row in zip(*cells):
-            table.add_row(*(Text(x) for x in row))
-    console = _console()
-    console.print(table)
-    if note:
-        console.print(Text(note))
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _emit(rows: list[dict], fmt: str, title: str, columns=None, note: str | None = None, json_obj=None):
-    if fmt == "json":
-        click.echo(json.dumps(_plain(json_obj if json_obj is not None else rows), indent=2, allow_nan=False))
-    elif fmt == "csv":
-        _write_csv(rows, columns)
-    else:
-        _print_table(rows, title, columns, note)
 
 
 def _sizing():
@@ -369,113 +241,6 @@ def main():
 # ----------------------------------------------------------------------------- init
 
 
-def _split_comment(text: str) -> tuple[str, str]:
-    """Split a TOML value text into (value, '   # comment') at the first # outside a string."""
-    quote = None
-    for i, ch in enumerate(text):
-        if quote:
-            if ch == quote:
-                quote = None
-        elif ch in "\"'":
-            quote = ch
-        elif ch == "#":
-            value = text[:i]
-            stripped = value.rstrip()
-            return stripped, value[len(stripped):] + text[i:]
-    return text.rstrip(), ""
-
-
-def _set_in_text(text: str, key: str, value) -> str:
-    """Rewrite one dotted key of a TOML text in place, keeping its comments and layout.
-
-    Handles ``key = value`` lines in their ``[table]``, keys of one-line inline tables
-    (``barrel_pin = { body = "base", x_mm = ..., y_mm = ... }``) and commented-out keys
-    (``# cutting_angle_deg = ...``: the new line goes right below); any other key is added at
-    the end of its table (a new table at the end of the file if need be).
-    """
-    import re
-
-    header = re.compile(r"^\s*\[([A-Za-z0-9_.\-]+)\]\s*(#.*)?$")
-    parts = key.split(".")
-    literal = _toml_literal(value)
-    lines = text.split("\n")
-    headers: dict[str, int] = {}
-    for i, line in enumerate(lines):
-        m = header.match(line)
-        if m:
-            headers.setdefault(m.group(1), i)
-    cut = next((c for c in range(len(parts) - 1, 0, -1) if ".".join(parts[:c]) in headers), 0)
-    table, rest = ".".join(parts[:cut]), parts[cut:]
-    start = headers[table] + 1 if table else 0
-    end = next((i for i in range(start, len(lines)) if header.match(lines[i])), len(lines))
-    name = rest[0]
-    assign = re.compile(rf"^(\s*){re.escape(name)}\s*=\s*(.*)$")
-    for i in range(start, end):
-        m = assign.match(lines[i])
-        if not m:
-            continue
-        value_text, comment = _split_comment(m.group(2))
-        if len(rest) == 1:
-            if comment:
-                spacing = comment[: len(comment) - len(comment.lstrip())]
-                comment = f"{spacing}# init --set, was {value_text}; {comment.lstrip()[1:].lstrip()}"
-            lines[i] = f"{m.group(1)}{name} = {literal}{comment}"
-            return "\n".join(lines)
-        if len(rest) == 2 and value_text.startswith("{") and value_text.endswith("}"):
-            inner = value_text[1:-1].strip()
-            sub = re.compile(rf"(^|,)(\s*){re.escape(rest[1])}\s*=\s*[^,]+")
-            if sub.search(inner):
-                inner = sub.sub(lambda mm: f"{mm.group(1)}{mm.group(2)}{rest[1]} = {literal}", inner, count=1)
-            else:
-                inner = f"{inner}, {rest[1]} = {literal}" if inner else f"{rest[1]} = {literal}"
-            lines[i] = f"{m.group(1)}{name} = {{ {inner.strip()} }}{comment}"
-            return "\n".join(lines)
-    if len(rest) == 1:
-        commented = re.compile(rf"^\s*#\s*{re.escape(name)}\s*=")
-        for i in range(start, end):
-            if commented.match(lines[i]):
-                lines.insert(i + 1, f"{name} = {literal}")
-                return "\n".join(lines)
-    new_line = f"{'.'.join(rest)} = {literal}"
-    if table and table not in headers:
-        lines += ["", f"[{table}]", new_line, ""]
-        return "\n".join(lines)
-    while end > start and not lines[end - 1].strip():
-        end -= 1
-    lines.insert(end, new_line)
-    return "\n".join(lines)
-
-
-def _as_new_design(text: str, stem: str) -> str:
-    """The reference design's text as the start of a new design: named after the file, no thesis claim.
-
-    ``design.name`` becomes the file's stem (made a safe report-folder name), so a new design never
-    writes over the reference report; ``thesis_reference = true`` is commented out (a changed machine
-    is not the thesis's), with a note to put it back only for the thesis's own machine.
-    """
-    import re
-
-    name = re.sub(r"[^A-Za-z0-9._-]+", "-", stem).strip(".-")[:100] or "my-design"
-    text = _set_in_text(text, "design.name", name)
-    return re.sub(r"(?m)^thesis_reference = true",
-                  "# thesis_reference = true   # only for the thesis's own machine: reports then compare with the thesis",
-                  text, count=1)
-
-
-def _toml_literal(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_literal(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_literal(v)}" for k, v in value.items()) + " }"
-    raise DesignError("", f"cannot write {value!r} into a design file")
-
-
 @main.command(epilog="""
 \b
 Examples:
@@ -511,10 +276,10 @@ def init(path, scenario_path, force, sets, quiet):
         target = target / REFERENCE_DESIGN.name
     if target.exists() and not force:
         raise InputError("PATH", f"{target} exists; pass --force to overwrite it or give another PATH")
-    text = _as_new_design(REFERENCE_DESIGN.read_text(encoding="utf-8"), target.stem)
+    text = as_new_design(REFERENCE_DESIGN.read_text(encoding="utf-8"), target.stem)
     expected = apply_overrides(tomllib.loads(text), list(sets))  # names a bad key before anything else
     for item in sets:
-        text = _set_in_text(text, *parse_override(item))
+        text = set_in_text(text, *parse_override(item))
     try:
         written = tomllib.loads(text)
     except tomllib.TOMLDecodeError:
@@ -1048,215 +813,6 @@ def _announce_cost(quiet, t_end_s, output_step_s):
 LARGE_RUN_SAMPLES = 20_000
 
 
-# ----------------------------------------------------------------------------- explore, sensitivity, compare
-
-
-def _study_inputs(design_path, sets, vary, study_path, need_uncertain=False, uncertain=()):
-    """The design's raw mapping and the checked study (bad study: one DesignError line, nothing written)."""
-    from . import study as st
-    from .design import apply_overrides, read_toml
-
-    path = Path(design_path) if design_path is not None else REFERENCE_DESIGN
-    raw, _ = read_toml(path, "design file", f"give an existing file or run 'excavator-size init {path}'")
-    study = st.build_study(raw, sets, vary, study_path, need_uncertain=need_uncertain, uncertain_args=uncertain)
-    base = apply_overrides(raw, list(study.sets))  # unknown --set keys fail here, before anything runs
-    from .validation import design_from_mapping
-
-    try:
-        design_from_mapping(st.base_mapping(base, study), str(path))
-    except DesignError as exc:  # a bad --set value is a bad study; a base that a varied key fixes is not
-        if exc.key in {k for k, _ in study.sets}:
-            raise
-    return path, raw, study
-
-
-def _out_folder(out):
-    from . import explore as ex
-
-    target = Path(out)
-    ex.check_folder(target)
-    return target
-
-
-@main.command(epilog="""
-\b
-Examples:
-  excavator-size explore --vary duty.cycle_time_s=10:30:5 --out cycle/
-  excavator-size explore --vary duty.cycle_time_s=10:30:3 --vary pump.supply_pressure_mpa=12:16:3 --out grid/
-  excavator-size explore --vary soil.name=sandy-loam,clay,loam,gravel --size > soils.csv
-  excavator-size explore --uncertain soil.critical_force_kn=normal:4.5:0.5 --monte-carlo 8 --seed 1 --out mc/
-\b
-Without --out the CSV streams to stdout. Exit codes: 0 the study ran (whatever the verdicts), 2 a bad study.
-""")
-@_design_option
-@click.option("--vary", "vary", metavar="KEY=START:STOP:N|KEY=a,b", multiple=True,
-              help="Vary a design key over N evenly spaced values from START to STOP (inclusive), or over listed "
-                   "values (numbers, soil names, choices). Repeatable: the grid is the product of all.")
-@click.option("--study", "study_path", metavar="FILE", default=None,
-              help="Study file (TOML): [vary] axes and [uncertain] distributions (see README).")
-@click.option("--size", "do_size", is_flag=True, help="Also size every point as `size` does (bores, flow, power, cycle time).")
-@click.option("--uncertain", "uncertain", metavar="KEY=DIST:P1:P2[:P3]", multiple=True,
-              help="An uncertain input for --monte-carlo: normal:MEAN:SD, uniform:LOW:HIGH or triangular:LOW:MODE:HIGH "
-                   "(repeatable; wins over the study and design files).")
-@click.option("--monte-carlo", "mc", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Draw N samples of the uncertain inputs instead of a grid (sizes every sample).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the Monte Carlo draws.")
-@click.option("--out", "-o", "out", metavar="DIR", default=None,
-              help="Write a folder: explore.csv (or montecarlo.csv, quantiles.csv), study.json, plots/.")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Worker processes (default: all cores).")
-@click.option("--scheduler", metavar="ADDRESS", default=None,
-              help="Run the points on a Dask cluster (pip install 'excavator-sizing[cluster]').")
-@_common_options
-def explore(design_path, vary, study_path, do_size, uncertain, mc, seed, out, jobs, scheduler, sets, quiet):
-    """Evaluate a grid of designs (or Monte Carlo samples) as `check` does; one CSV row per point.
-
-    Columns: point, the varied keys (dotted names, file units), passed, reason (why a point did not
-    validate), failed_limits, one <limit id>_margin per limit, and with --size the sized outputs.
-    """
-    from . import explore as ex
-    from . import study as st
-
-    path, raw, study = _study_inputs(design_path, sets, vary, study_path, need_uncertain=mc is not None, uncertain=uncertain)
-    if mc is None and not study.axes:
-        raise InputError("--vary", "nothing to explore; give --vary KEY=START:STOP:N (or a [vary] table with --study) "
-                                   "or --monte-carlo N")
-    if mc is not None and study.axes:
-        raise InputError("--monte-carlo", "give a grid (--vary / [vary]) or --monte-carlo, not both")
-    mode = "monte-carlo" if mc is not None else "grid"
-    n = mc if mc is not None else study.n_grid
-    if n > 10_000_000:
-        raise InputError("--vary", f"the grid has {n} points; keep it under 10,000,000")
-    target = _out_folder(out) if out is not None else None
-    ctx = ex.Context(raw=st.base_mapping(raw, study), source=str(path), study=study, size=do_size or mode == "monte-carlo",
-                     mode=mode, seed=seed, n_points=n)
-    with _progress(quiet) as progress:
-        progress(f"{mode}: {n} points", 0, n)
-        summary = ex.run_study(ctx, target, sys.stdout, jobs, scheduler,
-                               progress=lambda d, t: progress(f"{mode}: {t} points", d, t))
-    if summary is not None:
-        pp = summary.pass_probability()
-        _info(quiet, f"pass probability {pp['pass_probability']:.4f} ({pp['passed']} of {pp['samples']} samples; "
-                     f"95 % Wilson interval {pp['ci95_low']:.4f}-{pp['ci95_high']:.4f}; {pp['invalid']} did not validate)")
-    if target is not None:
-        _info(quiet, f"wrote {target}/")
-
-
-@main.command(epilog="""
-\b
-Examples:
-  excavator-size sensitivity --key soil.critical_force_kn --key joints.min_transmission_angle_deg
-  excavator-size sensitivity --key pump.efficiency --step 0.05 --format csv > sensitivity.csv
-  excavator-size sensitivity --key engine.rated_power_hp --out sens/    # sensitivity.csv, ranked.csv, tornado.png
-  (without --key: every numeric key of the design, 1 % steps)
-""")
-@_design_option
-@click.option("--key", "keys", metavar="KEY", multiple=True, help="Only these keys (repeatable; default every numeric key).")
-@click.option("--step", type=click.FloatRange(min=0.0, min_open=True), default=0.01, show_default=True,
-              help="Relative step h / |x0| of the central difference (a key whose value is 0: absolute, in its unit).")
-@click.option("--absolute", is_flag=True, help="--step is absolute, in each key's own unit (e.g. 0.5 for 0.5 deg or 0.5 mm).")
-@click.option("--out", "-o", "out", metavar="DIR", default=None, help="Write sensitivity.csv, ranked.csv and plots/tornado.png.")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N", help="Worker processes (default: all cores).")
-@_format_option
-@_common_options
-def sensitivity(design_path, keys, step, absolute, out, jobs, fmt, sets, quiet):
-    """Elasticities of the headline outputs (bores, pump flow, peak power, shortest cycle, engine margin)
-    to every numeric design key, by central differences; ranked, with a tornado plot.
-
-    Elasticity = (x0 / y0) dy/dx; for the engine margin, x0 dm/dx (the margin's change per relative
-    change of the key). Outputs are on the design's own bores except the optimal bores (see README).
-    """
-    from . import explore as ex
-    from . import sensitivity as se
-    from .design import read_toml
-
-    path = Path(design_path) if design_path is not None else REFERENCE_DESIGN
-    raw, _ = read_toml(path, "design file", f"give an existing file or run 'excavator-size init {path}'")
-    raw.pop("uncertainty", None)
-    from .design import parse_override
-
-    pairs = [parse_override(x) for x in sets]
-    if not absolute and step > 0.5:
-        raise InputError("--step", f"a relative step must be at most 0.5, got {step:g}; give --absolute for a step in the key's unit")
-    todo = se.tasks(raw, pairs, keys, step, absolute)  # bad keys fail here, before anything runs
-    _load(design_path, sets)  # the base design must validate
-    target = _out_folder(out) if out is not None else None
-    with _progress(quiet) as progress:
-        progress("sensitivity", 0, len(todo))
-        rows = se.run(raw, pairs, keys, step, jobs=jobs or ex.default_jobs(), source=str(path),
-                      progress=lambda d, t: progress(f"sensitivity: {t} keys", d, t), absolute=absolute)
-    ranked = se.rank(rows, se.read_tags(path))
-    if target is not None:
-        se.write_folder(target, rows, ranked, str(raw.get("design", {}).get("name", "")))
-        _info(quiet, f"wrote {target}/")
-    if fmt == "json":
-        _emit([], "json", "", json_obj={"design": str(path), "step": step, "ranked": ranked, "rows": rows})
-    elif fmt == "csv":
-        _write_csv(rows)
-    else:
-        shown = ranked
-        _print_table([{k: (f"{v:+.3f}" if isinstance(v, float) and k in se.OUTPUTS else v) for k, v in r.items()} for r in shown],
-                     f"Sensitivity of {path.name} ({step:g} {'absolute' if absolute else 'relative'} steps, central differences), "
-                     "ranked by the largest |elasticity|",
-                     columns=["rank", "key", "marked", "value", *se.OUTPUTS],
-                     note=None if quiet else "cells: elasticity (x0/y0) dy/dx; engine_power_margin: x0 dm/dx. "
-                                             "--format csv gives every difference.")
-
-
-@main.command(epilog="""
-\b
-Examples:
-  excavator-size init old.toml
-  excavator-size init new.toml --set engine.rated_power_hp=12
-  excavator-size compare old.toml new.toml
-  excavator-size compare old.toml new.toml --format csv > diff.csv
-  (a report folder in place of a design file compares its summary.json)
-""")
-@click.argument("a", metavar="A")
-@click.argument("b", metavar="B")
-@click.option("--format", "-f", "fmt", type=click.Choice(("text", "json", "csv")), default="text", show_default=True)
-@click.option("--all", "show_all", is_flag=True, help="text: show unchanged outputs and limits too.")
-@click.option("--quiet", "-q", is_flag=True, help="Print only the result.")
-def compare(a, b, fmt, show_all, quiet):
-    """Compare two designs (TOML files) or two report folders: keys that differ, headline outputs and
-    every limit side by side with the change B - A. Exit 0 whatever the differences."""
-    from . import compare as cm
-
-    result = cm.compare(a, b)
-    if fmt == "json":
-        _emit([], "json", "", json_obj=result)
-        return
-    if fmt == "csv":
-        _write_csv(cm.csv_rows(result), ["section", "name", "unit", "a", "b", "change"])
-        return
-    click.echo(f"A: {result['a']} ({'pass' if result['a_passed'] else 'fail'})")
-    click.echo(f"B: {result['b']} ({'pass' if result['b_passed'] else 'fail'})")
-    if result["identical"]:
-        click.echo("no differences: the same keys, outputs and limits")
-        return
-    def _cell_text(v):  # one value of a key or an output, as the CSV writes it (9 significant digits)
-        if v is None:
-            return "-"
-        return _cell_csv(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
-
-    click.echo(f"keys that differ: {len(result['keys'])}")
-    for r in result["keys"]:
-        click.echo(f"  {r['key']}: {_cell_text(r['a'])} -> {_cell_text(r['b'])}")
-    click.echo("outputs (A -> B, change):")
-    for r in result["outputs"]:
-        if show_all or r["differs"]:
-            rel = "" if r["relative_change"] is None else f" ({r['relative_change']:+.2%})"
-            click.echo(f"  {r['quantity']}: {_cell_text(r['a'])} -> {_cell_text(r['b'])}{rel}")
-    click.echo("limits (margin A -> B; verdict):")
-    for r in result["limits"]:
-        if show_all or r["differs"]:
-            va = "-" if r["a_margin"] is None else f"{r['a_margin']:+.1%}"
-            vb = "-" if r["b_margin"] is None else f"{r['b_margin']:+.1%}"
-            pa = "ok" if r["a_passed"] else "FAIL"
-            pb = "ok" if r["b_passed"] else "FAIL"
-            click.echo(f"  {r['id']}: {va} -> {vb}; {pa} -> {pb}")
-
-
 def _simulation_api():
     try:
         from . import simulation
@@ -1265,6 +821,11 @@ def _simulation_api():
     if not hasattr(simulation, "simulate_excavator"):
         raise InputError("simulate", "this version has no coupled simulation (simulation.simulate_excavator)")
     return simulation
+
+
+# ----------------------------------------------------------------------------- study commands
+
+from . import cli_study  # noqa: E402,F401  (registers explore, sensitivity and compare on the group)
 
 
 # ----------------------------------------------------------------------------- entry

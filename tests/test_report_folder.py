@@ -97,11 +97,15 @@ def test_sigkill_of_report_at_several_moments_leaves_nothing_behind(tmp_path, mo
     subprocess.run(_cli(target, "--no-simulation"), check=True, capture_output=True, timeout=300)
     before = _tree(target)  # the killed runs have the same arguments: a completed swap gives the same tree
     for moment, (condition, extra) in MOMENTS.items():
-        proc = subprocess.Popen(_cli(target, *extra), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                start_new_session=True)
-        try:
+        for attempt in range(5):  # a loaded machine can run past a short moment between two polls: try again
+            proc = subprocess.Popen(_cli(target, *extra), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    start_new_session=True)
             reached = _wait_for(lambda: condition(tmp_path, "r") or proc.poll() is not None, 120)
-            assert reached and proc.poll() is None, f"{moment}: the run ended before the moment"
+            if reached and proc.poll() is None:
+                break
+            proc.communicate(timeout=300)  # it completed: the same arguments swap in the same report
+        try:
+            assert reached and proc.poll() is None, f"{moment}: the run ended before the moment, 5 times"
             if moment == "background simulation running":
                 assert _wait_for(lambda: len(_group_members(proc.pid)) >= 2, 30), "no background simulation process"
             if moment != "while importing":

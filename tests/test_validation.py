@@ -57,8 +57,10 @@ def test_design_imports_no_module_of_the_package_above_it():
     that imports nothing of the package), except the PEP 562 ``__getattr__`` that hands its old
     callers ``load_design`` from validation (resolved at first use, never at import)."""
     imports = _package_imports("design")
-    assert [name for name, func in imports if func != "__getattr__"] == ["resources"]
+    # design reads the bundled files (resources) and the key schema (schema), two leaves
+    assert sorted(name for name, func in imports if func != "__getattr__") == ["resources", "schema"]
     assert _package_imports("resources") == []
+    assert _package_imports("schema") == []
     assert {name for name, func in imports if func == "__getattr__"} == {"validation"}
 
 
@@ -92,7 +94,8 @@ print(json.dumps([after_import, after_parse, mods()]))
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     after_import, after_parse, after_kinematics = json.loads(run.stdout)
-    below = ["excavator_sizing.data", "excavator_sizing.design", "excavator_sizing.resources"]  # + bundled data
+    below = ["excavator_sizing.data", "excavator_sizing.design", "excavator_sizing.resources",
+             "excavator_sizing.schema"]  # + bundled data, the key schema
     assert after_import == below
     assert after_parse == below
     assert after_kinematics == sorted(below + ["excavator_sizing.kinematics"])
